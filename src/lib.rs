@@ -1,0 +1,7 @@
+//! tintlab: the application crate. It holds the command line, the terminal UI and the glue
+//! between the numerical core crates (`crates/optics`, ...) and the I/O crates (storage,
+//! balance, sheets). Nothing numerical is implemented here.
+
+pub mod cli;
+pub mod logging;
+pub mod paths;
