@@ -9,7 +9,14 @@ use anyhow::Result;
 use clap::{Parser, Subcommand};
 use serde::Serialize;
 
+mod balance;
+mod db;
 mod info;
+mod mc;
+mod plan;
+mod qd;
+mod table;
+mod stock;
 
 #[derive(Debug, Parser)]
 #[command(name = "tintlab", version, about = "Pigment recipes, dilution plans and guided weighing for translucent silicone", long_about = None)]
@@ -30,12 +37,30 @@ pub struct Cli {
 pub enum Command {
     /// Show where tintlab keeps its database, logs and shipped data.
     Info(info::InfoArgs),
+    /// The laboratory balance: read, tare, zero, identify, list ports, simulate a balance.
+    Balance(balance::BalanceArgs),
+    /// The lab database: init (create or migrate), check (integrity and mass accounting), backup.
+    Db(db::DbArgs),
+    /// The lab's inventory: list, show (with lineage), add (materials, lots, master batches,
+    /// weighings), discard, correct, export and import as CSV.
+    Stock(stock::StockArgs),
+    /// Plan the merged dilution tree for a batch of recipes (steps, grams, predicted errors).
+    Plan(plan::PlanArgs),
+    /// Monte Carlo light transport in a slab: totals, device reflectance (eq. 6), radial profile.
+    Mc(mc::McArgs),
+    /// Reflectance tables (Monte Carlo): build, check, lookup, invert.
+    Table(table::TableArgs),
+    /// Quantized-diffusion reflectance profile and total (the paper's eq. 1).
+    Qd(qd::QdArgs),
 }
 
 /// Options every command shares.
 #[derive(Debug, Clone)]
 pub struct Context {
     pub db: PathBuf,
+    /// `--db` (or TINTLAB_DB) was given, not defaulted: commands that may read a lab
+    /// optionally (e.g. `plan`'s shelf stock) only do so then.
+    pub db_explicit: bool,
 }
 
 pub fn main() -> ExitCode {
@@ -49,7 +74,7 @@ pub fn main() -> ExitCode {
     };
     let log_path = cli.log_file.clone().unwrap_or_else(crate::paths::log_file);
     let _guard = crate::logging::init(&log_path);
-    let ctx = Context { db: cli.db.clone().unwrap_or_else(crate::paths::default_db) };
+    let ctx = Context { db: cli.db.clone().unwrap_or_else(crate::paths::default_db), db_explicit: cli.db.is_some() };
     tracing::info!(args = ?std::env::args().collect::<Vec<_>>(), "start");
     match run(cli, &ctx) {
         Ok(()) => ExitCode::SUCCESS,
@@ -65,6 +90,13 @@ fn run(cli: Cli, ctx: &Context) -> Result<()> {
     match cli.command {
         None => info::run(&info::InfoArgs { json: false }, ctx),
         Some(Command::Info(args)) => info::run(&args, ctx),
+        Some(Command::Balance(args)) => balance::run(&args, ctx),
+        Some(Command::Db(args)) => db::run(&args, ctx),
+        Some(Command::Stock(args)) => stock::run(&args, ctx),
+        Some(Command::Plan(args)) => plan::run(&args, ctx),
+        Some(Command::Mc(args)) => mc::run(&args, ctx),
+        Some(Command::Table(args)) => table::run(&args, ctx),
+        Some(Command::Qd(args)) => qd::run(&args, ctx),
     }
 }
 

@@ -6,5 +6,10 @@
 
 pub mod error;
 pub mod fresnel;
+pub mod quantized_diffusion;
+pub mod special;
+pub mod monte_carlo;
+pub mod reflectance_table;
 
 pub use error::OpticsError;
+pub use quantized_diffusion::{QdOptions, QdParams, QuantizedDiffusion};

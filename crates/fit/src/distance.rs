@@ -1,0 +1,212 @@
+//! The appearance distance of one band (paper eq. 7 and 9):
+//!
+//!   F = E(R_d, R_d') + (rho - rho')^2,
+//!   E = 1/(r1 - r0) int_{r0}^{r1} [ (R_d(r)/mu)^(1/3) - (R_d'(r)/mu')^(1/3) ]^2 dr      (eq. 9)
+//!
+//! with mu, mu' the mean values of the profiles over the fit range [r0, r1] (the light source's
+//! intensity in a profile capture is unknown, so only shapes are compared), and the reflectance
+//! in the measurement's own convention. The integral is the trapezoid rule over the measured radii
+//! inside the fit range, written as a sum of squared residuals so that least-squares solvers
+//! minimise exactly F: e_i = sqrt(w_i) [(R_i/mu)^(1/3) - t_i], plus one residual rho - rho'.
+
+use tintlab_measure::{BandMeasurement, ReflectanceConvention};
+
+use crate::error::{FitError, Result};
+use crate::forward::{ForwardModel, SlabBand};
+
+/// One measured band, prepared for repeated comparisons with model predictions.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BandTarget {
+    /// Radii inside the fit range, mm.
+    pub r_mm: Vec<f64>,
+    /// Trapezoid weights over [r0, r1] divided by (r1 - r0): they sum to one.
+    pub weights: Vec<f64>,
+    /// The measured profile divided by its mean over the range, cube-rooted (eq. 9's second term).
+    pub cube_roots: Vec<f64>,
+    /// Measured reflectance, in `convention`.
+    pub reflectance: f64,
+    pub convention: ReflectanceConvention,
+}
+
+/// Trapezoid weights over the (increasing) radii, normalised to sum to one.
+pub fn trapezoid_weights(r: &[f64]) -> Vec<f64> {
+    let n = r.len();
+    let mut w = vec![0.0; n];
+    for i in 0..n.saturating_sub(1) {
+        let h = 0.5 * (r[i + 1] - r[i]);
+        w[i] += h;
+        w[i + 1] += h;
+    }
+    let total: f64 = w.iter().sum();
+    w.iter().map(|x| x / total).collect()
+}
+
+/// Mean of `v` under normalised weights.
+fn weighted_mean(v: &[f64], w: &[f64]) -> f64 {
+    v.iter().zip(w).map(|(a, b)| a * b).sum()
+}
+
+impl BandTarget {
+    /// From a measured band: the points of its fit range.
+    pub fn from_band(band: &BandMeasurement, convention: ReflectanceConvention) -> Result<BandTarget> {
+        let (r, v) = band.profile.points_in(band.fit_range.r0_mm, band.fit_range.r1_mm);
+        Self::new(r, v, band.reflectance, convention)
+    }
+
+    /// From explicit points (already restricted to the fit range).
+    pub fn new(r_mm: Vec<f64>, value: Vec<f64>, reflectance: f64, convention: ReflectanceConvention) -> Result<BandTarget> {
+        if r_mm.len() < 3 || r_mm.len() != value.len() {
+            return Err(FitError::Invalid(format!(
+                "a profile fit range needs at least 3 points (got {}); widen the fit range",
+                r_mm.len()
+            )));
+        }
+        if value.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(FitError::Invalid("the fit range contains non-positive profile values; end it before the noise floor".into()));
+        }
+        if !(reflectance.is_finite() && reflectance >= 0.0) {
+            return Err(FitError::Invalid(format!("reflectance {reflectance} must be a finite fraction >= 0")));
+        }
+        let weights = trapezoid_weights(&r_mm);
+        let mu = weighted_mean(&value, &weights);
+        let cube_roots = value.iter().map(|v| (v / mu).cbrt()).collect();
+        Ok(BandTarget { r_mm, weights, cube_roots, reflectance, convention })
+    }
+
+    /// Number of residuals: one per radius and one for the reflectance.
+    pub fn residual_len(&self) -> usize {
+        self.r_mm.len() + 1
+    }
+
+    /// Write the residuals of a predicted (profile at `self.r_mm`, reflectance) into `out`.
+    pub fn residuals_into(&self, profile: &[f64], reflectance: f64, out: &mut [f64]) {
+        let mu = weighted_mean(profile, &self.weights);
+        let n = self.r_mm.len();
+        for i in 0..n {
+            let p = if mu > 0.0 { (profile[i].max(0.0) / mu).cbrt() } else { 0.0 };
+            out[i] = self.weights[i].sqrt() * (p - self.cube_roots[i]);
+        }
+        out[n] = reflectance - self.reflectance;
+    }
+
+    /// The profile term E of eq. 9 and the reflectance term of eq. 7, for a prediction.
+    pub fn distance_parts(&self, profile: &[f64], reflectance: f64) -> Distance {
+        let mut r = vec![0.0; self.residual_len()];
+        self.residuals_into(profile, reflectance, &mut r);
+        let n = self.r_mm.len();
+        let profile_e: f64 = r[..n].iter().map(|x| x * x).sum();
+        Distance { profile: profile_e, reflectance: r[n] * r[n] }
+    }
+
+    /// Distance of the model's prediction for `slab`.
+    pub fn distance_of(&self, model: &dyn ForwardModel, slab: &SlabBand) -> Result<Distance> {
+        let p = model.predict(slab, self.convention, &self.r_mm)?;
+        Ok(self.distance_parts(&p.profile, p.reflectance))
+    }
+}
+
+/// The two terms of eq. 7 for one band.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Distance {
+    /// E of eq. 9 (dimensionless).
+    pub profile: f64,
+    /// (rho - rho')^2.
+    pub reflectance: f64,
+}
+
+impl Distance {
+    /// F of eq. 7.
+    pub fn total(&self) -> f64 {
+        self.profile + self.reflectance
+    }
+}
+
+/// The residuals of one band against a slab, and their derivatives with respect to albedo and
+/// sigma_t by central differences (the forward model is smooth in both; steps relative to
+/// 1 - albedo so a bright sample's steep rho(albedo) is resolved and albedo stays <= 1).
+pub fn band_residuals_and_jacobian(
+    model: &dyn ForwardModel,
+    target: &BandTarget,
+    slab: &SlabBand,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let n = target.residual_len();
+    let eval = |s: &SlabBand| -> Result<Vec<f64>> {
+        let p = model.predict(s, target.convention, &target.r_mm)?;
+        let mut out = vec![0.0; n];
+        target.residuals_into(&p.profile, p.reflectance, &mut out);
+        Ok(out)
+    };
+    let r0 = eval(slab)?;
+    let one_minus = (1.0 - slab.albedo).max(1e-9);
+    let ha = (1e-3 * one_minus).min(1e-4 * slab.albedo.max(1e-3));
+    let d_a = {
+        let up = SlabBand { albedo: (slab.albedo + ha).min(1.0), ..*slab };
+        let dn = SlabBand { albedo: (slab.albedo - ha).max(0.0), ..*slab };
+        let (ru, rd) = (eval(&up)?, eval(&dn)?);
+        let h = up.albedo - dn.albedo;
+        ru.iter().zip(&rd).map(|(u, d)| (u - d) / h).collect()
+    };
+    let hs = 1e-4 * slab.sigma_t_per_mm;
+    let d_s = {
+        let up = SlabBand { sigma_t_per_mm: slab.sigma_t_per_mm + hs, ..*slab };
+        let dn = SlabBand { sigma_t_per_mm: slab.sigma_t_per_mm - hs, ..*slab };
+        let (ru, rd) = (eval(&up)?, eval(&dn)?);
+        ru.iter().zip(&rd).map(|(u, d)| (u - d) / (2.0 * hs)).collect()
+    };
+    Ok((r0, d_a, d_s))
+}
+
+/// Residuals only.
+pub fn band_residuals(model: &dyn ForwardModel, target: &BandTarget, slab: &SlabBand) -> Result<Vec<f64>> {
+    let p = model.predict(slab, target.convention, &target.r_mm)?;
+    let mut out = vec![0.0; target.residual_len()];
+    target.residuals_into(&p.profile, p.reflectance, &mut out);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn target(r: &[f64], v: &[f64]) -> BandTarget {
+        BandTarget::new(r.to_vec(), v.to_vec(), 0.5, ReflectanceConvention::Device45_0).unwrap()
+    }
+
+    #[test]
+    fn identical_shapes_at_any_scale_have_zero_profile_distance() {
+        let r: Vec<f64> = (0..40).map(|i| 1.0 + 0.25 * i as f64).collect();
+        let v: Vec<f64> = r.iter().map(|r| (-0.8 * r).exp() / r).collect();
+        let t = target(&r, &v);
+        let scaled: Vec<f64> = v.iter().map(|x| x * 123.4).collect();
+        let d = t.distance_parts(&scaled, 0.5);
+        assert!(d.profile < 1e-28 && d.reflectance == 0.0, "{d:?}");
+        assert_eq!(t.distance_parts(&scaled, 0.52).reflectance, 0.02f64.powi(2));
+    }
+
+    #[test]
+    fn profile_distance_matches_the_closed_form_of_eq9() {
+        // R = exp(-k r) and R' = exp(-k' r) on [0, L]: with the trapezoid rule on a fine grid the
+        // sum must equal the integral of eq. 9, computed here in closed form.
+        let (k, k2, l) = (0.9f64, 1.2f64, 6.0f64);
+        let r: Vec<f64> = (0..=6000).map(|i| l * i as f64 / 6000.0).collect();
+        let a: Vec<f64> = r.iter().map(|r| (-k * r).exp()).collect();
+        let b: Vec<f64> = r.iter().map(|r| (-k2 * r).exp()).collect();
+        let t = target(&r, &b);
+        let mean = |k: f64| (1.0 - (-k * l).exp()) / (k * l);
+        let (mu, mu2) = (mean(k), mean(k2));
+        // (a/mu)^(1/3) = exp(-k r / 3) mu^(-1/3); expand the square and integrate exactly.
+        let int = |c: f64| (1.0 - (-c * l).exp()) / c;
+        let e = (mu.powf(-2.0 / 3.0) * int(2.0 * k / 3.0) + mu2.powf(-2.0 / 3.0) * int(2.0 * k2 / 3.0)
+            - 2.0 * (mu * mu2).powf(-1.0 / 3.0) * int((k + k2) / 3.0))
+            / l;
+        let d = t.distance_parts(&a, 0.5).profile;
+        assert!((d - e).abs() < 1e-6 * e, "trapezoid {d} vs closed form {e}");
+    }
+
+    #[test]
+    fn weights_sum_to_one_on_uneven_grids() {
+        let w = trapezoid_weights(&[1.0, 1.1, 1.5, 3.0]);
+        assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        assert!((w[0] - 0.05 / 2.0).abs() < 1e-15);
+    }
+}

@@ -1,0 +1,233 @@
+//! The forward appearance model (paper section 4) behind a trait, so the fitters never know which
+//! model they invert: given one band's reduced albedo, reduced sigma_t, thickness and eta, predict
+//! the reflectance in a stated convention and the radial profile at given radii.
+//!
+//! [`QdWithTable`] is the paper's model: the profile *shape* from quantized diffusion (eq. 1) and
+//! the reflectance *magnitude* from a Monte Carlo table (eq. 2), reached through the
+//! [`ReflectanceLookup`] trait. Issue 12 adds a Monte Carlo profile model as a second
+//! [`ForwardModel`]; nothing else has to change.
+
+use tintlab_measure::ReflectanceConvention;
+use tintlab_optics::{QdOptions, QdParams, QuantizedDiffusion};
+
+use crate::error::{FitError, Result};
+
+/// One band of one homogeneous slab, reduced parameters (the paper drops the primes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlabBand {
+    /// Reduced albedo a' = sigma_s' / sigma_t', in [0, 1].
+    pub albedo: f64,
+    /// Reduced extinction sigma_t', 1/mm.
+    pub sigma_t_per_mm: f64,
+    /// Thickness in mm, `None` for semi-infinite.
+    pub thickness_mm: Option<f64>,
+    /// Relative refractive index of the slab.
+    pub eta: f64,
+}
+
+impl SlabBand {
+    /// From reduced scattering and absorption coefficients (1/mm).
+    pub fn from_coefficients(sigma_s_per_mm: f64, sigma_a_per_mm: f64, thickness_mm: Option<f64>, eta: f64) -> SlabBand {
+        let t = sigma_s_per_mm + sigma_a_per_mm;
+        let albedo = if t > 0.0 { (sigma_s_per_mm / t).clamp(0.0, 1.0) } else { 0.0 };
+        SlabBand { albedo, sigma_t_per_mm: t, thickness_mm, eta }
+    }
+
+    /// Optical thickness sigma_t' d, `None` for semi-infinite.
+    pub fn optical_thickness(&self) -> Option<f64> {
+        self.thickness_mm.map(|d| d * self.sigma_t_per_mm)
+    }
+
+    pub fn check(&self) -> Result<()> {
+        if !(self.albedo.is_finite() && (0.0..=1.0).contains(&self.albedo)) {
+            return Err(FitError::Model(format!("albedo {} outside [0, 1]", self.albedo)));
+        }
+        if !(self.sigma_t_per_mm.is_finite() && self.sigma_t_per_mm > 0.0) {
+            return Err(FitError::Model(format!("sigma_t = {} /mm must be > 0", self.sigma_t_per_mm)));
+        }
+        if let Some(d) = self.thickness_mm {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(FitError::Invalid(format!("thickness {d} mm must be > 0 (or null for semi-infinite)")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the model predicts for one band.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BandPrediction {
+    /// Reflectance in the requested convention (dimensionless).
+    pub reflectance: f64,
+    /// Profile at the requested radii (arbitrary but consistent scale; only the shape is compared).
+    pub profile: Vec<f64>,
+}
+
+/// A forward appearance model, per band.
+pub trait ForwardModel: Send + Sync {
+    /// A short name recorded in results (`qd+table`, ...).
+    fn name(&self) -> String;
+    /// Reflectance of the slab in `convention`.
+    fn reflectance(&self, slab: &SlabBand, convention: ReflectanceConvention) -> Result<f64>;
+    /// Reflectance and the profile at `r_mm`.
+    fn predict(&self, slab: &SlabBand, convention: ReflectanceConvention, r_mm: &[f64]) -> Result<BandPrediction>;
+    /// The albedo whose reflectance at optical thickness `tau` (None: semi-infinite) is `rho`;
+    /// the first step of the paper's initial guess (section 6.2). Clamped to the model's range.
+    fn invert_albedo(&self, rho: f64, tau: Option<f64>, eta: f64, convention: ReflectanceConvention) -> Result<f64> {
+        // Reflectance grows monotonically with albedo at fixed optical thickness: bisect on
+        // log(1 - a) so the bright end (a -> 1), where rho changes fastest, is resolved.
+        let eval = |a: f64| {
+            let slab = SlabBand { albedo: a, sigma_t_per_mm: 1.0, thickness_mm: tau, eta };
+            self.reflectance(&slab, convention)
+        };
+        let mut lo_x = (1e-6f64).ln(); // x = ln(1 - a): x = ln(1e-6) is a = 0.999999
+        let mut hi_x = (0.99f64).ln(); // a = 0.01
+        let r_bright = eval(1.0 - lo_x.exp())?;
+        let r_dark = eval(1.0 - hi_x.exp())?;
+        if rho >= r_bright {
+            return Ok(1.0 - lo_x.exp());
+        }
+        if rho <= r_dark {
+            return Ok(1.0 - hi_x.exp());
+        }
+        for _ in 0..50 {
+            let mid = 0.5 * (lo_x + hi_x);
+            if eval(1.0 - mid.exp())? > rho {
+                lo_x = mid;
+            } else {
+                hi_x = mid;
+            }
+        }
+        Ok(1.0 - (0.5 * (lo_x + hi_x)).exp())
+    }
+}
+
+/// Reflectance of a slab from a table over (albedo, optical thickness) (paper eq. 2).
+pub trait ReflectanceLookup: Send + Sync {
+    fn name(&self) -> String;
+    /// Reflectance in `convention` at reduced albedo `albedo` and optical thickness `tau`
+    /// (`None`: semi-infinite), for relative index `eta`.
+    fn reflectance(&self, albedo: f64, tau: Option<f64>, eta: f64, convention: ReflectanceConvention) -> Result<f64>;
+}
+
+/// The paper's forward model: QD profile shape, reflectance from a [`ReflectanceLookup`].
+pub struct QdWithTable<L: ReflectanceLookup> {
+    pub lookup: L,
+    pub qd: QdOptions,
+}
+
+impl<L: ReflectanceLookup> QdWithTable<L> {
+    pub fn new(lookup: L) -> Self {
+        // A coarser time grid than the optics default: fits evaluate the model thousands of times
+        // and the profile shape changes by < 0.5 % (optics QdOptions docs).
+        QdWithTable { lookup, qd: QdOptions { bin_ratio: 1.3, ..QdOptions::default() } }
+    }
+
+    fn qd(&self, slab: &SlabBand) -> Result<QuantizedDiffusion> {
+        let params = QdParams { albedo: slab.albedo, sigma_t_per_mm: slab.sigma_t_per_mm, thickness_mm: slab.thickness_mm, eta: slab.eta };
+        Ok(QuantizedDiffusion::with_options(params, self.qd)?)
+    }
+}
+
+impl<L: ReflectanceLookup> ForwardModel for QdWithTable<L> {
+    fn name(&self) -> String {
+        format!("qd+{}", self.lookup.name())
+    }
+    fn reflectance(&self, slab: &SlabBand, convention: ReflectanceConvention) -> Result<f64> {
+        slab.check()?;
+        self.lookup.reflectance(slab.albedo, slab.optical_thickness(), slab.eta, convention)
+    }
+    fn predict(&self, slab: &SlabBand, convention: ReflectanceConvention, r_mm: &[f64]) -> Result<BandPrediction> {
+        slab.check()?;
+        let qd = self.qd(slab)?;
+        let reflectance = self.lookup.reflectance(slab.albedo, slab.optical_thickness(), slab.eta, convention)?;
+        Ok(BandPrediction { reflectance, profile: qd.profile_many(r_mm) })
+    }
+}
+
+/// A stand-in reflectance "table" computed from the QD model's own total (used until the Monte
+/// Carlo table of the optics crate is available, and in tests that need a model-consistent
+/// world). `normal_diffuse_sce` is the QD total times the entry transmission F_t(0);
+/// `device_45_0`, defined inside-to-inside like the paper's rho, is the QD total itself.
+/// Diffusion overestimates reflectance at low albedo (optics.md), so this is *not* the paper's
+/// model; results computed with it say so through [`ForwardModel::name`].
+#[derive(Debug, Clone, Default)]
+pub struct QdTotalReflectance {
+    pub qd: QdOptions,
+}
+
+impl ReflectanceLookup for QdTotalReflectance {
+    fn name(&self) -> String {
+        "qd-total".into()
+    }
+    fn reflectance(&self, albedo: f64, tau: Option<f64>, eta: f64, convention: ReflectanceConvention) -> Result<f64> {
+        // Reflectance depends on sigma_t and d only through tau: evaluate at sigma_t = 1 /mm.
+        let params = QdParams { albedo, sigma_t_per_mm: 1.0, thickness_mm: tau, eta };
+        let total = QuantizedDiffusion::with_options(params, QdOptions { bin_ratio: 1.3, ..self.qd })?.total();
+        Ok(match convention {
+            ReflectanceConvention::Device45_0 => total,
+            ReflectanceConvention::NormalDiffuseSce => total * tintlab_optics::fresnel::transmittance(1.0, eta, 1.0),
+        })
+    }
+}
+
+/// The Monte Carlo reflectance tables of the optics crate (paper eq. 2), for the paper's model.
+pub struct McTableReflectance {
+    pub tables: std::sync::Arc<tintlab_optics::reflectance_table::ReflectanceTables>,
+}
+
+impl McTableReflectance {
+    pub fn load(path: &std::path::Path) -> Result<Self> {
+        let t = tintlab_optics::reflectance_table::ReflectanceTables::load(path)?;
+        Ok(McTableReflectance { tables: std::sync::Arc::new(t) })
+    }
+}
+
+fn table_convention(c: ReflectanceConvention) -> tintlab_optics::reflectance_table::Convention {
+    use tintlab_optics::reflectance_table::Convention;
+    match c {
+        ReflectanceConvention::Device45_0 => Convention::Device45_0,
+        ReflectanceConvention::NormalDiffuseSce => Convention::NormalDiffuseSce,
+    }
+}
+
+impl ReflectanceLookup for McTableReflectance {
+    fn name(&self) -> String {
+        "mc-table".into()
+    }
+    fn reflectance(&self, albedo: f64, tau: Option<f64>, eta: f64, convention: ReflectanceConvention) -> Result<f64> {
+        let n = self.tables.optics.n_slab;
+        if (eta - n).abs() > 1e-6 {
+            return Err(FitError::Invalid(format!(
+                "the reflectance tables were simulated for eta = {n}, the material has eta = {eta}; build tables for this index"
+            )));
+        }
+        Ok(self.tables.lookup(table_convention(convention), albedo, tau.unwrap_or(f64::INFINITY))?)
+    }
+}
+
+impl<L: ReflectanceLookup> QdWithTable<L> {
+    /// Albedo inversion through the lookup (faster than bisection on the full model).
+    pub fn lookup(&self) -> &L {
+        &self.lookup
+    }
+}
+
+/// Where the shipped reflectance tables live, relative to the workspace's `data/` directory.
+pub const SHIPPED_TABLE: &str = "tables/reflectance_tables.json";
+
+/// The paper's forward model with the shipped Monte Carlo tables from `data_dir` when they exist,
+/// otherwise the QD-total stand-in (its name says so).
+pub fn default_model(data_dir: &std::path::Path) -> Result<Box<dyn ForwardModel>> {
+    let path = data_dir.join(SHIPPED_TABLE);
+    if path.exists() {
+        Ok(Box::new(QdWithTable::new(McTableReflectance::load(&path)?)))
+    } else {
+        Ok(Box::new(QdWithTable::new(QdTotalReflectance::default())))
+    }
+}
+
+/// The workspace's `data/` directory (for tests and benches).
+pub fn workspace_data_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data")
+}

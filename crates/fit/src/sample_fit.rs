@@ -1,0 +1,244 @@
+//! Fitting the forward model to one band of one material (paper section 6.2) and the residual
+//! confidences z of eq. 10.
+//!
+//! Initial guess: albedo from the reflectance table assuming a semi-infinite sample, sigma_t from
+//! the asymptotic slope of log(r R_d) (eq. 8: slope = -sqrt(sigma_a / D)), then the two steps
+//! again with the real thickness, a few times. Then Levenberg-Marquardt (the
+//! `levenberg-marquardt` crate) on eq. 7 in the unconstrained coordinates
+//! (logit albedo, ln sigma_t): a single material's optimum is interior, so a reparametrisation
+//! is harmless here (unlike recipes, see `bounded_lm`).
+
+use std::collections::BTreeMap;
+
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+use nalgebra::{DMatrix, DVector, Dyn, Owned, U2};
+use rayon::prelude::*;
+use serde::Serialize;
+use tintlab_measure::{fit_range::line_fit, BandMeasurement, Measurement, ReflectanceConvention};
+use tintlab_model::{Band, BANDS};
+
+use crate::distance::{band_residuals, band_residuals_and_jacobian, BandTarget, Distance};
+use crate::error::{FitError, Result};
+use crate::forward::{ForwardModel, SlabBand};
+
+/// Result of fitting one band.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BandFit {
+    pub albedo: f64,
+    pub sigma_t_per_mm: f64,
+    /// The minimum of eq. 7 (the paper's residual d_m).
+    pub residual: f64,
+    pub distance: Distance,
+    pub initial_albedo: f64,
+    pub initial_sigma_t_per_mm: f64,
+    pub evaluations: usize,
+}
+
+impl BandFit {
+    pub fn sigma_s_per_mm(&self) -> f64 {
+        self.albedo * self.sigma_t_per_mm
+    }
+    pub fn sigma_a_per_mm(&self) -> f64 {
+        (1.0 - self.albedo) * self.sigma_t_per_mm
+    }
+}
+
+/// sigma_t from the asymptotic slope of log(r R) (eq. 8) and an albedo:
+/// sigma_a / D = 3 (1 - a) sigma_t^2 / (2 - a) with Grosjean's D = (2 sigma_a + sigma_s)/(3 sigma_t^2).
+pub fn sigma_t_from_slope(slope_per_mm: f64, albedo: f64) -> f64 {
+    let k = slope_per_mm.abs();
+    let a = albedo.clamp(0.0, 1.0 - 1e-9);
+    k * ((2.0 - a) / (3.0 * (1.0 - a))).sqrt()
+}
+
+/// The paper's initial-guess loop (section 6.2). Returns (albedo, sigma_t in 1/mm).
+pub fn initial_guess(model: &dyn ForwardModel, band: &BandMeasurement, convention: ReflectanceConvention, thickness_mm: Option<f64>, eta: f64) -> Result<(f64, f64)> {
+    let (r, v) = band.profile.points_in(band.fit_range.r0_mm, band.fit_range.r1_mm);
+    let ln_rr: Vec<f64> = r.iter().zip(&v).map(|(r, v)| (r * v.max(1e-300)).ln()).collect();
+    let (_, slope) = line_fit(&r, &ln_rr, &vec![1.0; r.len()]);
+    let slope = if slope < 0.0 { slope } else { -0.1 };
+    let mut albedo = model.invert_albedo(band.reflectance, None, eta, convention)?;
+    let mut sigma_t = sigma_t_from_slope(slope, albedo);
+    if thickness_mm.is_some() {
+        for _ in 0..5 {
+            let tau = thickness_mm.map(|d| d * sigma_t);
+            let a = model.invert_albedo(band.reflectance, tau, eta, convention)?;
+            let s = sigma_t_from_slope(slope, a);
+            let done = (a - albedo).abs() < 1e-6 && (s - sigma_t).abs() < 1e-6 * s;
+            albedo = a;
+            sigma_t = s;
+            if done {
+                break;
+            }
+        }
+    }
+    Ok((albedo.clamp(1e-4, 1.0 - 1e-7), sigma_t.max(1e-4)))
+}
+
+/// The least-squares problem of eq. 7 for one band, in (logit albedo, ln sigma_t).
+pub struct SampleBandProblem<'a> {
+    pub model: &'a dyn ForwardModel,
+    pub target: &'a BandTarget,
+    pub thickness_mm: Option<f64>,
+    pub eta: f64,
+    y: nalgebra::Vector2<f64>,
+}
+
+fn logistic(y: f64) -> f64 {
+    1.0 / (1.0 + (-y).exp())
+}
+
+impl<'a> SampleBandProblem<'a> {
+    pub fn new(model: &'a dyn ForwardModel, target: &'a BandTarget, thickness_mm: Option<f64>, eta: f64, albedo: f64, sigma_t_per_mm: f64) -> Self {
+        let a = albedo.clamp(1e-9, 1.0 - 1e-12);
+        SampleBandProblem { model, target, thickness_mm, eta, y: nalgebra::Vector2::new((a / (1.0 - a)).ln(), sigma_t_per_mm.ln()) }
+    }
+    pub fn slab(&self) -> SlabBand {
+        SlabBand { albedo: logistic(self.y[0]), sigma_t_per_mm: self.y[1].exp(), thickness_mm: self.thickness_mm, eta: self.eta }
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, U2> for SampleBandProblem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, U2>;
+    type ParameterStorage = Owned<f64, U2>;
+
+    fn set_params(&mut self, x: &nalgebra::Vector2<f64>) {
+        self.y = *x;
+    }
+    fn params(&self) -> nalgebra::Vector2<f64> {
+        self.y
+    }
+    fn residuals(&self) -> Option<DVector<f64>> {
+        band_residuals(self.model, self.target, &self.slab()).ok().map(DVector::from_vec)
+    }
+    fn jacobian(&self) -> Option<nalgebra::OMatrix<f64, Dyn, U2>> {
+        let s = self.slab();
+        let (_, d_a, d_s) = band_residuals_and_jacobian(self.model, self.target, &s).ok()?;
+        let n = d_a.len();
+        // Chain rule: d albedo / d y0 = a (1 - a), d sigma_t / d y1 = sigma_t.
+        let ja = s.albedo * (1.0 - s.albedo);
+        Some(nalgebra::OMatrix::<f64, Dyn, U2>::from_fn(n, |i, j| if j == 0 { d_a[i] * ja } else { d_s[i] * s.sigma_t_per_mm }))
+    }
+}
+
+/// Fit one band: initial guess, then LM on eq. 7.
+pub fn fit_band(model: &dyn ForwardModel, band: &BandMeasurement, convention: ReflectanceConvention, thickness_mm: Option<f64>, eta: f64) -> Result<BandFit> {
+    let target = BandTarget::from_band(band, convention)?;
+    let (a0, s0) = initial_guess(model, band, convention, thickness_mm, eta)?;
+    fit_band_from(model, &target, thickness_mm, eta, a0, s0)
+}
+
+/// LM on eq. 7 from a given start.
+pub fn fit_band_from(model: &dyn ForwardModel, target: &BandTarget, thickness_mm: Option<f64>, eta: f64, albedo0: f64, sigma_t0: f64) -> Result<BandFit> {
+    let problem = SampleBandProblem::new(model, target, thickness_mm, eta, albedo0, sigma_t0);
+    let start = problem.slab();
+    let start_d = target.distance_of(model, &start)?;
+    let (problem, report) = LevenbergMarquardt::new().with_xtol(1e-10).with_ftol(1e-12).minimize(problem);
+    let mut slab = problem.slab();
+    let mut d = target.distance_of(model, &slab);
+    // LM may stop on an invalid point (the crate reports it): keep the better of start and end.
+    if !matches!(&d, Ok(x) if x.total() <= start_d.total()) {
+        slab = start;
+        d = Ok(start_d);
+    }
+    let d = d?;
+    Ok(BandFit {
+        albedo: slab.albedo,
+        sigma_t_per_mm: slab.sigma_t_per_mm,
+        residual: d.total(),
+        distance: d,
+        initial_albedo: albedo0,
+        initial_sigma_t_per_mm: sigma_t0,
+        evaluations: report.number_of_evaluations,
+    })
+}
+
+/// Every band of a measurement (in parallel).
+pub fn fit_measurement(model: &dyn ForwardModel, m: &Measurement) -> Result<BTreeMap<Band, BandFit>> {
+    let fits: Vec<Result<(Band, BandFit)>> = BANDS
+        .par_iter()
+        .map(|&b| {
+            let band = m.bands.get(&b).ok_or_else(|| FitError::Invalid(format!("measurement '{}' has no {b} band", m.name)))?;
+            fit_band(model, band, m.reflectance_convention, m.thickness_mm, m.eta)
+                .map(|f| (b, f))
+                .map_err(|e| FitError::Solver(format!("{} band {b}: {e}", m.name)))
+        })
+        .collect();
+    fits.into_iter().collect()
+}
+
+/// The confidence of eq. 10 for each residual of one band over a database:
+/// z_m = min(mu_d / (d_m - d_75 + mu_d), 1), mu_d the median and d_75 the 75th percentile.
+/// Residuals below d_75 - mu_d make the denominator smaller than mu_d (or negative): z = 1.
+pub fn confidences(residuals: &[f64]) -> Vec<f64> {
+    if residuals.is_empty() {
+        return Vec::new();
+    }
+    let mut sorted = residuals.to_vec();
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    let median = percentile(&sorted, 0.5);
+    let p75 = percentile(&sorted, 0.75);
+    residuals
+        .iter()
+        .map(|&d| {
+            let den = d - p75 + median;
+            if median <= 0.0 || den <= median {
+                1.0
+            } else {
+                (median / den).min(1.0)
+            }
+        })
+        .collect()
+}
+
+/// Linear-interpolation percentile of sorted data (q in [0, 1]).
+pub fn percentile(sorted: &[f64], q: f64) -> f64 {
+    let n = sorted.len();
+    if n == 1 {
+        return sorted[0];
+    }
+    let pos = q * (n - 1) as f64;
+    let i = pos.floor() as usize;
+    let f = pos - i as f64;
+    if i + 1 < n {
+        sorted[i] * (1.0 - f) + sorted[i + 1] * f
+    } else {
+        sorted[n - 1]
+    }
+}
+
+/// Unused helper kept for symmetry with the bounded problems: dense Jacobian of one band in
+/// (albedo, sigma_t) directly.
+pub fn band_jacobian_matrix(model: &dyn ForwardModel, target: &BandTarget, slab: &SlabBand) -> Result<(DVector<f64>, DMatrix<f64>)> {
+    let (r, d_a, d_s) = band_residuals_and_jacobian(model, target, slab)?;
+    let n = r.len();
+    Ok((DVector::from_vec(r), DMatrix::from_fn(n, 2, |i, j| if j == 0 { d_a[i] } else { d_s[i] })))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn confidences_follow_eq10() {
+        // residuals 1..=9: median 5, 75th percentile 7.
+        let d: Vec<f64> = (1..=9).map(f64::from).collect();
+        let z = confidences(&d);
+        for (i, zi) in z.iter().enumerate() {
+            let dm = d[i];
+            let expected = if dm <= 7.0 { 1.0 } else { 5.0 / (dm - 7.0 + 5.0) };
+            assert!((zi - expected).abs() < 1e-12, "d {dm}: z {zi} vs {expected}");
+        }
+        assert!((z[8] - 5.0 / 7.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn slope_inversion_matches_grosjean_diffusion() {
+        let (a, s) = (0.95f64, 2.0f64);
+        let sa = (1.0 - a) * s;
+        let d = (2.0 * sa + a * s) / (3.0 * s * s);
+        let slope = -(sa / d).sqrt();
+        assert!((sigma_t_from_slope(slope, a) - s).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,458 @@
+//! Reflectance tables rho(albedo, optical thickness) built by the Monte Carlo simulator (paper
+//! section 4, eq. 2; section 6.2 uses them for the initial albedo guess), with smooth
+//! interpolation and inversion (albedo from reflectance at a given optical thickness).
+//!
+//! Two conventions, from separate runs of the same simulator (slab of index n_slab in air):
+//! - `device_45_0`: the paper's rho of eq. 6, pi f_r(45 -> 0) / (F_t(45) F_t(0)), what the
+//!   contact device reports (collimated light at 45 degrees, camera at 0 degrees).
+//! - `normal_diffuse_sce`: diffuse reflectance for a normal pencil beam, specular excluded (MCML
+//!   Rd; an integrating-sphere spectrophotometer in SCE mode).
+//!
+//! Grid (see [`Grid`]): albedo uniform in s = sqrt(1 - albedo) (dense near albedo 1, where the
+//! reflectance of a thick slab varies like 1 - c s), optical thickness uniform in ln(tau) with a
+//! last node for the semi-infinite slab. Interpolation is tensor-product Catmull-Rom in (s, ln tau);
+//! below the smallest optical thickness the scattered part goes linearly to 0 (single scattering
+//! is proportional to tau) and the unscattered part (normal beam reflected by the bottom face,
+//! which MCML's Rd and adding-doubling's UR1 - specular include) is exact; above the last finite node it blends into the semi-infinite column, which
+//! it equals for tau beyond that node (the last finite node, tau = 1e4, is already more than 50
+//! diffusion lengths at albedo 0.99999). Albedos above the top node (0.99999) extrapolate linearly
+//! in s to albedo 1.
+//!
+//! The file is versioned JSON (`format_version`); readers ignore fields they do not know, so
+//! later versions can add per-cell data (radial profiles) without breaking this reader.
+
+mod build;
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::OpticsError;
+pub use build::{build, check, BuildSpec, CheckReport, CheckSample};
+
+/// The `format` field of a table file.
+pub const FORMAT_NAME: &str = "tintlab-reflectance-tables";
+/// Version of the file layout this code writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+/// File name of the shipped tables inside `data/tables/`.
+pub const SHIPPED_FILE_NAME: &str = "reflectance_tables.json";
+
+/// Which reflectance a table holds (and a measurement reports).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Convention {
+    /// The paper's rho (eq. 6): 45-degree light, 0-degree view, Fresnel transmissions divided out.
+    #[serde(rename = "device_45_0")]
+    Device45_0,
+    /// Normal-incidence diffuse reflectance, specular excluded (MCML Rd, SCE).
+    #[serde(rename = "normal_diffuse_sce")]
+    NormalDiffuseSce,
+}
+
+impl Convention {
+    pub const ALL: [Convention; 2] = [Convention::Device45_0, Convention::NormalDiffuseSce];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Convention::Device45_0 => "device_45_0",
+            Convention::NormalDiffuseSce => "normal_diffuse_sce",
+        }
+    }
+
+    pub fn description(self) -> &'static str {
+        match self {
+            Convention::Device45_0 => {
+                "paper eq. 6: rho = pi f_r(45 deg -> 0 deg) / (F_t(45 deg) F_t(0 deg)), f_r the slab's diffuse BRDF \
+                 for collimated light at 45 degrees viewed at 0 degrees (next-event estimate), slab in air"
+            }
+            Convention::NormalDiffuseSce => {
+                "diffuse reflectance for a normal pencil beam, specular reflection excluded (MCML Rd), slab in air"
+            }
+        }
+    }
+}
+
+impl fmt::Display for Convention {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Convention {
+    type Err = OpticsError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "device_45_0" => Ok(Convention::Device45_0),
+            "normal_diffuse_sce" => Ok(Convention::NormalDiffuseSce),
+            other => Err(OpticsError::Other(format!(
+                "unknown reflectance convention {other:?}: use device_45_0 or normal_diffuse_sce"
+            ))),
+        }
+    }
+}
+
+/// The table grid. Albedo node i (0-based, ascending albedo) sits at
+/// s_i = 1 - (1 - s_min) i / (n_albedo - 1), albedo_i = 1 - s_i^2; optical-thickness node j at
+/// tau_j = exp(ln_tau_min + j ln_tau_step) for j < n_tau - 1, and node n_tau - 1 is the
+/// semi-infinite slab (placed at the next step in ln tau for the interpolation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Grid {
+    pub n_albedo: usize,
+    pub s_min: f64,
+    pub n_tau: usize,
+    pub ln_tau_min: f64,
+    pub ln_tau_step: f64,
+    /// The albedo of every node (derived, for readers of the file).
+    pub albedo: Vec<f64>,
+    /// The optical thickness of every node; `null` = semi-infinite (derived).
+    pub optical_thickness: Vec<Option<f64>>,
+}
+
+impl Grid {
+    pub fn new(n_albedo: usize, albedo_max: f64, n_tau: usize, tau_min: f64, tau_max_finite: f64) -> Result<Self, OpticsError> {
+        if n_albedo < 4 || n_tau < 4 {
+            return Err(OpticsError::Other(format!(
+                "a table needs at least 4 nodes per axis (got {n_albedo} albedo x {n_tau} optical thickness)"
+            )));
+        }
+        crate::error::check_range("albedo_max", albedo_max, 0.5, 1.0 - 1e-12, "the top albedo node, in [0.5, 1)")?;
+        if !(tau_min > 0.0 && tau_max_finite > tau_min && tau_max_finite.is_finite()) {
+            return Err(OpticsError::Other(format!(
+                "optical thickness range {tau_min} .. {tau_max_finite}: need 0 < min < max < infinity"
+            )));
+        }
+        let s_min = (1.0 - albedo_max).sqrt();
+        let ln_tau_min = tau_min.ln();
+        let ln_tau_step = (tau_max_finite.ln() - ln_tau_min) / (n_tau - 2) as f64;
+        let mut g = Grid { n_albedo, s_min, n_tau, ln_tau_min, ln_tau_step, albedo: vec![], optical_thickness: vec![] };
+        g.albedo = (0..n_albedo).map(|i| g.albedo_at(i)).collect();
+        g.optical_thickness = (0..n_tau).map(|j| g.tau_at(j)).collect();
+        Ok(g)
+    }
+
+    fn s_at(&self, i: usize) -> f64 {
+        1.0 - (1.0 - self.s_min) * i as f64 / (self.n_albedo - 1) as f64
+    }
+
+    pub fn albedo_at(&self, i: usize) -> f64 {
+        let s = self.s_at(i);
+        (1.0 - s * s).max(0.0)
+    }
+
+    /// Optical thickness of node j, `None` for the semi-infinite node.
+    pub fn tau_at(&self, j: usize) -> Option<f64> {
+        (j + 1 < self.n_tau).then(|| (self.ln_tau_min + j as f64 * self.ln_tau_step).exp())
+    }
+
+    /// Fractional albedo index of an albedo (beyond n_albedo - 1 above the top node).
+    fn albedo_coordinate(&self, albedo: f64) -> f64 {
+        let s = (1.0 - albedo).max(0.0).sqrt();
+        (1.0 - s) / (1.0 - self.s_min) * (self.n_albedo - 1) as f64
+    }
+
+    fn albedo_from_coordinate(&self, u: f64) -> f64 {
+        let s = 1.0 - u * (1.0 - self.s_min) / (self.n_albedo - 1) as f64;
+        (1.0 - s * s).clamp(0.0, 1.0)
+    }
+}
+
+/// One convention's values on the grid, indexed `[albedo node][optical thickness node]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Table {
+    pub description: String,
+    pub reflectance: Vec<Vec<f64>>,
+    pub std_error: Vec<Vec<f64>>,
+    pub photons: Vec<Vec<u64>>,
+}
+
+/// How a table file was made.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BuildInfo {
+    pub seed: u64,
+    pub batch_photons: u64,
+    pub min_batches: u64,
+    pub max_batches: u64,
+    /// Target standard error relative to the reflectance (each cell stops once below it) ...
+    pub target_relative_se: f64,
+    /// ... or below this absolute standard error (cells of reflectance near 0).
+    pub absolute_se_floor: f64,
+    pub threads: usize,
+    pub seconds: f64,
+    /// When the build ran (UTC, as given by the caller), if known.
+    pub created: Option<String>,
+}
+
+/// Indices of refraction the tables were simulated with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TableOptics {
+    pub n_above: f64,
+    pub n_slab: f64,
+    pub n_below: f64,
+}
+
+/// A table file: both conventions on one grid, with the metadata to reproduce them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReflectanceTables {
+    pub format: String,
+    pub format_version: u32,
+    /// `monte_carlo::SIMULATOR_VERSION` of the simulator that filled the tables.
+    pub simulator_version: u32,
+    /// Version of the tintlab-optics crate that built them.
+    pub crate_version: String,
+    pub optics: TableOptics,
+    pub grid: Grid,
+    pub build: BuildInfo,
+    pub tables: BTreeMap<Convention, Table>,
+}
+
+impl ReflectanceTables {
+    /// Parse and validate a table file's text.
+    pub fn from_json(text: &str) -> Result<Self, OpticsError> {
+        let t: ReflectanceTables = serde_json::from_str(text)
+            .map_err(|e| OpticsError::Other(format!("reflectance table file does not parse: {e}")))?;
+        t.validate()?;
+        Ok(t)
+    }
+
+    /// Load a table file (e.g. `data/tables/reflectance_tables.json`).
+    pub fn load(path: &Path) -> Result<Self, OpticsError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| OpticsError::Other(format!("cannot read reflectance tables {}: {e}", path.display())))?;
+        Self::from_json(&text).map_err(|e| OpticsError::Other(format!("{}: {e}", path.display())))
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("tables serialise")
+    }
+
+    /// Check the layout: format, version, sizes, finite values.
+    pub fn validate(&self) -> Result<(), OpticsError> {
+        if self.format != FORMAT_NAME {
+            return Err(OpticsError::Other(format!("not a reflectance table file (format {:?})", self.format)));
+        }
+        if self.format_version != FORMAT_VERSION {
+            return Err(OpticsError::Other(format!(
+                "reflectance table format version {} is not supported (this tintlab reads {FORMAT_VERSION}); rebuild with `tintlab table build`",
+                self.format_version
+            )));
+        }
+        let g = &self.grid;
+        let params_ok = g.n_albedo >= 4
+            && g.n_tau >= 4
+            && g.s_min > 0.0
+            && g.s_min < 1.0
+            && g.ln_tau_min.is_finite()
+            && g.ln_tau_step.is_finite()
+            && g.ln_tau_step > 0.0;
+        if !params_ok || g.albedo.len() != g.n_albedo || g.optical_thickness.len() != g.n_tau {
+            return Err(OpticsError::Other("reflectance table grid is malformed (counts, s_min or ln tau step)".into()));
+        }
+        for c in Convention::ALL {
+            let t = self.tables.get(&c).ok_or_else(|| OpticsError::Other(format!("reflectance tables lack the {c} table")))?;
+            let rows_ok = |n: usize, mut lens: std::vec::IntoIter<usize>| n == g.n_albedo && lens.all(|l| l == g.n_tau);
+            if !rows_ok(t.reflectance.len(), t.reflectance.iter().map(Vec::len).collect::<Vec<_>>().into_iter())
+                || !rows_ok(t.std_error.len(), t.std_error.iter().map(Vec::len).collect::<Vec<_>>().into_iter())
+                || !rows_ok(t.photons.len(), t.photons.iter().map(Vec::len).collect::<Vec<_>>().into_iter())
+            {
+                return Err(OpticsError::Other(format!("the {c} table does not have {} x {} entries", g.n_albedo, g.n_tau)));
+            }
+            if t.reflectance.iter().flatten().any(|v| !v.is_finite() || *v < 0.0) {
+                return Err(OpticsError::Other(format!("the {c} table holds a negative or non-finite reflectance")));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn table(&self, convention: Convention) -> &Table {
+        &self.tables[&convention]
+    }
+
+    /// Interpolated reflectance at (albedo, optical thickness); `f64::INFINITY` = semi-infinite.
+    pub fn lookup(&self, convention: Convention, albedo: f64, optical_thickness: f64) -> Result<f64, OpticsError> {
+        crate::error::check_range("albedo", albedo, 0.0, 1.0, "the reduced albedo must be a number in [0, 1]")?;
+        check_tau(optical_thickness)?;
+        let rows = &self.table(convention).reflectance;
+        let along_tau = self.tau_position(convention, optical_thickness);
+        let u = self.grid.albedo_coordinate(albedo);
+        Ok(catmull_rom(rows.len(), u, |i| along_tau.eval(&rows[i])))
+    }
+
+    /// The albedo whose interpolated reflectance at `optical_thickness` is `reflectance`.
+    pub fn invert(&self, convention: Convention, reflectance: f64, optical_thickness: f64) -> Result<f64, OpticsError> {
+        if !reflectance.is_finite() {
+            return Err(OpticsError::InvalidParameter { name: "reflectance", value: reflectance, expected: "a finite reflectance" });
+        }
+        check_tau(optical_thickness)?;
+        let column = self.column(convention, optical_thickness);
+        let u_top = self.grid.albedo_coordinate(1.0);
+        let lo = eval_1d(&column, 0.0);
+        let hi = eval_1d(&column, u_top);
+        let tau_text = if optical_thickness.is_finite() { format!("{optical_thickness}") } else { "infinite".to_string() };
+        if reflectance < lo || reflectance > hi {
+            return Err(OpticsError::Other(format!(
+                "reflectance {reflectance} is outside what a slab of optical thickness {tau_text} can show in the {convention} \
+                 convention ({lo:.5} at albedo 0 to {hi:.5} at albedo 1): check the measurement, its convention and thickness"
+            )));
+        }
+        // Nodes, then the extrapolated stretch to albedo 1: find the first bracketing segment.
+        let n = column.len();
+        let mut knots: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        knots.push(u_top);
+        for w in knots.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (fa, fb) = (eval_1d(&column, a), eval_1d(&column, b));
+            if (fa - reflectance) * (fb - reflectance) <= 0.0 {
+                let (mut a, mut b, mut fa) = (a, b, fa);
+                for _ in 0..60 {
+                    let m = 0.5 * (a + b);
+                    let fm = eval_1d(&column, m);
+                    if (fm - reflectance) * (fa - reflectance) <= 0.0 {
+                        b = m;
+                    } else {
+                        a = m;
+                        fa = fm;
+                    }
+                }
+                return Ok(self.grid.albedo_from_coordinate(0.5 * (a + b)));
+            }
+        }
+        // Unreachable for a continuous interpolant with lo <= R <= hi; say so rather than guess.
+        Err(OpticsError::Other(format!("no albedo found for reflectance {reflectance} at optical thickness {tau_text}")))
+    }
+
+    /// The reflectance of every albedo node at one optical thickness (interpolated along tau).
+    fn column(&self, convention: Convention, tau: f64) -> Vec<f64> {
+        let along_tau = self.tau_position(convention, tau);
+        self.table(convention).reflectance.iter().map(|row| along_tau.eval(row)).collect()
+    }
+
+    /// The part of a convention's reflectance that never scattered: for the normal beam, light
+    /// reflected by the bottom face (and bounced between the faces) leaves through the top, and
+    /// MCML's Rd counts it; the device camera at 0 degrees never sees the 45-degree beam.
+    pub fn unscattered_reflectance(&self, convention: Convention, tau: f64) -> f64 {
+        match convention {
+            Convention::Device45_0 => 0.0,
+            Convention::NormalDiffuseSce => {
+                let o = self.optics;
+                let entry = 1.0 - crate::fresnel::reflectance(o.n_above, o.n_slab, 1.0);
+                let r_top = crate::fresnel::reflectance(o.n_slab, o.n_above, 1.0);
+                let r_bottom = crate::fresnel::reflectance(o.n_slab, o.n_below, 1.0);
+                let e = (-2.0 * tau).exp();
+                entry * r_bottom * e * (1.0 - r_top) / (1.0 - r_top * r_bottom * e)
+            }
+        }
+    }
+
+    fn tau_position(&self, convention: Convention, tau: f64) -> TauPosition {
+        let g = &self.grid;
+        let tau_min = g.ln_tau_min.exp();
+        if tau < tau_min {
+            // Thin slabs: the scattered part is single scattering, proportional to tau; the
+            // unscattered part is exact.
+            TauPosition::Thin {
+                fraction: tau / tau_min,
+                unscattered_at_min: self.unscattered_reflectance(convention, tau_min),
+                unscattered: self.unscattered_reflectance(convention, tau),
+            }
+        } else if tau.is_finite() {
+            TauPosition::Node(((tau.ln() - g.ln_tau_min) / g.ln_tau_step).min((g.n_tau - 1) as f64))
+        } else {
+            TauPosition::Node((g.n_tau - 1) as f64)
+        }
+    }
+}
+
+/// Where an optical thickness falls on the tau axis.
+#[derive(Debug, Clone, Copy)]
+enum TauPosition {
+    /// Below the first node: the unscattered part exactly, plus the scattered part of the first
+    /// node times tau / tau_min.
+    Thin { fraction: f64, unscattered_at_min: f64, unscattered: f64 },
+    /// Fractional node index (the semi-infinite node is the last).
+    Node(f64),
+}
+
+impl TauPosition {
+    fn eval(self, row: &[f64]) -> f64 {
+        match self {
+            TauPosition::Thin { fraction, unscattered_at_min, unscattered } => {
+                unscattered + (row[0] - unscattered_at_min).max(0.0) * fraction
+            }
+            TauPosition::Node(v) => eval_1d(row, v),
+        }
+    }
+}
+
+fn check_tau(tau: f64) -> Result<(), OpticsError> {
+    if tau.is_nan() || tau < 0.0 {
+        return Err(OpticsError::InvalidParameter {
+            name: "optical_thickness",
+            value: tau,
+            expected: "sigma_t * d must be >= 0, or infinite for a semi-infinite slab",
+        });
+    }
+    Ok(())
+}
+
+/// Uniform Catmull-Rom through `p` at fractional index `u`.
+fn eval_1d(p: &[f64], u: f64) -> f64 {
+    catmull_rom(p.len(), u, |i| p[i])
+}
+
+/// Uniform Catmull-Rom through the `n` values `get(0..n)` at fractional index `u`, evaluating
+/// only the (at most four) values it needs. Ghost nodes extend the ends linearly
+/// (p[-1] = 2 p[0] - p[1]), so the end tangents are one-sided differences; beyond the last node
+/// the curve continues as that tangent line, before the first node it is clamped to the node.
+fn catmull_rom(n: usize, u: f64, get: impl Fn(usize) -> f64) -> f64 {
+    let last = (n - 1) as f64;
+    if u <= 0.0 {
+        return get(0);
+    }
+    if u >= last {
+        let (a, b) = (get(n - 2), get(n - 1));
+        return b + (u - last) * (b - a);
+    }
+    let k = (u.floor() as usize).min(n - 2);
+    let t = u - k as f64;
+    let p1 = get(k);
+    let p2 = get(k + 1);
+    let p0 = if k == 0 { 2.0 * p1 - p2 } else { get(k - 1) };
+    let p3 = if k + 2 >= n { 2.0 * p2 - p1 } else { get(k + 2) };
+    let t2 = t * t;
+    let t3 = t2 * t;
+    0.5 * ((2.0 * p1) + (p2 - p0) * t + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 + (3.0 * p1 - p0 - 3.0 * p2 + p3) * t3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn catmull_rom_passes_through_nodes_and_reproduces_cubics_inside() {
+        let p: Vec<f64> = (0..8).map(|i| (i as f64).powi(2)).collect();
+        for (i, v) in p.iter().enumerate() {
+            assert!((eval_1d(&p, i as f64) - v).abs() < 1e-12);
+        }
+        // Catmull-Rom reproduces quadratics exactly away from the ends.
+        assert!((eval_1d(&p, 3.5) - 12.25).abs() < 1e-12);
+        // Beyond the last node: the one-sided tangent line.
+        assert!((eval_1d(&p, 7.5) - (49.0 + 0.5 * 13.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn grid_nodes() {
+        let g = Grid::new(48, 0.99999, 40, 0.05, 1e4).unwrap();
+        assert_eq!(g.albedo[0], 0.0);
+        assert!((g.albedo[47] - 0.99999).abs() < 1e-12);
+        assert!((g.optical_thickness[0].unwrap() - 0.05).abs() < 1e-12);
+        assert!((g.optical_thickness[38].unwrap() - 1e4).abs() < 1e-6);
+        assert_eq!(g.optical_thickness[39], None);
+        for i in 0..48 {
+            assert!((g.albedo_coordinate(g.albedo[i]) - i as f64).abs() < 1e-9);
+        }
+        assert!("device_45_0".parse::<Convention>().unwrap() == Convention::Device45_0);
+        assert!("sce".parse::<Convention>().is_err());
+    }
+}

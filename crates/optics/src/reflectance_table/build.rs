@@ -1,0 +1,288 @@
+//! Filling the tables with the Monte Carlo simulator, and re-checking them.
+//!
+//! Every cell runs batches of photons until its standard error is below the target (relative to
+//! the reflectance, or an absolute floor where the reflectance is near 0). All albedos of one
+//! optical-thickness column share the seed, so photon k follows the same path in each of them
+//! (common random numbers: the absorption only scales weights) and the noise of neighbouring
+//! albedos is strongly correlated, which keeps each column monotone in albedo.
+
+use rayon::prelude::*;
+
+use super::{BuildInfo, Convention, Grid, ReflectanceTables, Table, TableOptics, FORMAT_NAME, FORMAT_VERSION};
+use crate::error::OpticsError;
+use crate::monte_carlo::{mix64, Estimate, Simulation, Slab, Source, SIMULATOR_VERSION};
+
+/// What to build. The defaults are the shipped tables.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuildSpec {
+    pub n_albedo: usize,
+    pub albedo_max: f64,
+    /// Optical-thickness nodes, the semi-infinite one included.
+    pub n_tau: usize,
+    pub tau_min: f64,
+    pub tau_max_finite: f64,
+    pub n_above: f64,
+    pub n_slab: f64,
+    pub n_below: f64,
+    pub seed: u64,
+    pub batch_photons: u64,
+    pub min_batches: u64,
+    pub max_batches: u64,
+    pub target_relative_se: f64,
+    pub absolute_se_floor: f64,
+}
+
+impl Default for BuildSpec {
+    fn default() -> Self {
+        Self {
+            n_albedo: 48,
+            albedo_max: 0.99999,
+            n_tau: 40,
+            tau_min: 0.05,
+            tau_max_finite: 1e4,
+            n_above: 1.0,
+            n_slab: crate::monte_carlo::DEFAULT_N_SLAB,
+            n_below: 1.0,
+            seed: 2013,
+            batch_photons: 2048,
+            min_batches: 16,
+            max_batches: 8192,
+            target_relative_se: 0.003,
+            absolute_se_floor: 2e-5,
+        }
+    }
+}
+
+impl BuildSpec {
+    pub fn grid(&self) -> Result<Grid, OpticsError> {
+        Grid::new(self.n_albedo, self.albedo_max, self.n_tau, self.tau_min, self.tau_max_finite)
+    }
+
+    fn slab(&self, albedo: f64, tau: Option<f64>) -> Slab {
+        Slab {
+            albedo,
+            sigma_t_per_mm: 1.0,
+            thickness_mm: tau.unwrap_or(f64::INFINITY),
+            n_above: self.n_above,
+            n_slab: self.n_slab,
+            n_below: self.n_below,
+        }
+    }
+}
+
+fn source_of(c: Convention) -> Source {
+    match c {
+        Convention::Device45_0 => Source::Device45,
+        Convention::NormalDiffuseSce => Source::NormalPencil,
+    }
+}
+
+fn estimate_of(c: Convention, r: &crate::monte_carlo::McResult) -> Estimate {
+    match c {
+        Convention::Device45_0 => r.device.as_ref().expect("device source").reflectance,
+        Convention::NormalDiffuseSce => r.diffuse_reflectance,
+    }
+}
+
+fn column_seed(seed: u64, c: Convention, j: usize) -> u64 {
+    let tag = match c {
+        Convention::Device45_0 => 1u64,
+        Convention::NormalDiffuseSce => 2u64,
+    };
+    mix64(seed ^ mix64(tag << 32 | j as u64))
+}
+
+struct Cell {
+    value: f64,
+    std_error: f64,
+    photons: u64,
+}
+
+fn simulate_cell(spec: &BuildSpec, c: Convention, slab: Slab, seed: u64) -> Result<Cell, OpticsError> {
+    let sim = Simulation::new(slab, source_of(c), None, None)?;
+    let mut tallies = Vec::new();
+    let mut target_batches = spec.min_batches.max(2);
+    loop {
+        while (tallies.len() as u64) < target_batches {
+            let b = tallies.len() as u64;
+            tallies.push(sim.batch(seed, b * spec.batch_photons, spec.batch_photons));
+        }
+        let e = estimate_of(c, &sim.summarize(&tallies, seed));
+        let goal = (spec.target_relative_se * e.value).max(spec.absolute_se_floor);
+        let have = tallies.len() as u64;
+        if e.std_error <= goal || have >= spec.max_batches {
+            return Ok(Cell { value: e.value, std_error: e.std_error, photons: have * spec.batch_photons });
+        }
+        // Predict the batches that reach the goal (error ~ 1/sqrt(n)), with a margin, and grow at
+        // most fourfold per round since the error estimate itself is noisy.
+        let ratio = e.std_error / goal;
+        let predicted = (have as f64 * ratio * ratio * 1.1).ceil() as u64;
+        target_batches = predicted.clamp(have + 2, 4 * have).min(spec.max_batches);
+    }
+}
+
+/// Simulate every cell of both conventions in parallel. `progress(done, total)` is called as
+/// cells finish (from worker threads).
+pub fn build(
+    spec: &BuildSpec,
+    created: Option<String>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ReflectanceTables, OpticsError> {
+    let grid = spec.grid()?;
+    if spec.batch_photons == 0 || spec.min_batches == 0 || spec.max_batches < spec.min_batches {
+        return Err(OpticsError::Other("table build: batch_photons and min_batches must be > 0, max_batches >= min_batches".into()));
+    }
+    if !(spec.target_relative_se > 0.0 && spec.absolute_se_floor >= 0.0) {
+        return Err(OpticsError::Other("table build: the target standard error must be > 0".into()));
+    }
+    spec.slab(0.5, Some(1.0)).validate()?;
+    let started = std::time::Instant::now();
+    // Expensive cells (thick, high albedo) first, so the parallel tail is short.
+    let mut cells: Vec<(Convention, usize, usize)> = Convention::ALL
+        .iter()
+        .flat_map(|&c| (0..grid.n_albedo).flat_map(move |i| (0..grid.n_tau).map(move |j| (c, i, j))))
+        .collect();
+    cells.sort_by_key(|&(_, i, j)| std::cmp::Reverse(i * grid.n_tau + j));
+    let total = cells.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<Result<Cell, OpticsError>> = cells
+        .par_iter()
+        .with_max_len(1)
+        .map(|&(c, i, j)| {
+            let slab = spec.slab(grid.albedo_at(i), grid.tau_at(j));
+            let r = simulate_cell(spec, c, slab, column_seed(spec.seed, c, j));
+            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+            r
+        })
+        .collect();
+    let mut tables = std::collections::BTreeMap::new();
+    for c in Convention::ALL {
+        tables.insert(
+            c,
+            Table {
+                description: c.description().to_string(),
+                reflectance: vec![vec![0.0; grid.n_tau]; grid.n_albedo],
+                std_error: vec![vec![0.0; grid.n_tau]; grid.n_albedo],
+                photons: vec![vec![0; grid.n_tau]; grid.n_albedo],
+            },
+        );
+    }
+    for (&(c, i, j), r) in cells.iter().zip(results) {
+        let cell = r?;
+        let t = tables.get_mut(&c).expect("both conventions");
+        t.reflectance[i][j] = cell.value;
+        t.std_error[i][j] = cell.std_error;
+        t.photons[i][j] = cell.photons;
+    }
+    Ok(ReflectanceTables {
+        format: FORMAT_NAME.to_string(),
+        format_version: FORMAT_VERSION,
+        simulator_version: SIMULATOR_VERSION,
+        crate_version: env!("CARGO_PKG_VERSION").to_string(),
+        optics: TableOptics { n_above: spec.n_above, n_slab: spec.n_slab, n_below: spec.n_below },
+        grid,
+        build: BuildInfo {
+            seed: spec.seed,
+            batch_photons: spec.batch_photons,
+            min_batches: spec.min_batches,
+            max_batches: spec.max_batches,
+            target_relative_se: spec.target_relative_se,
+            absolute_se_floor: spec.absolute_se_floor,
+            threads: rayon::current_num_threads(),
+            seconds: started.elapsed().as_secs_f64(),
+            created,
+        },
+        tables,
+    })
+}
+
+/// One re-simulated table entry.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CheckSample {
+    pub convention: Convention,
+    pub albedo: f64,
+    /// `None` = semi-infinite.
+    pub optical_thickness: Option<f64>,
+    pub stored: f64,
+    pub stored_std_error: f64,
+    pub simulated: f64,
+    pub simulated_std_error: f64,
+    /// (simulated - stored) / sqrt(se_stored^2 + se_simulated^2).
+    pub deviation_se: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CheckReport {
+    pub samples: Vec<CheckSample>,
+    /// Largest |deviation| in combined standard errors, and the sample it came from.
+    pub max_abs_deviation_se: f64,
+    pub worst: Option<usize>,
+}
+
+/// Re-simulate `samples` entries chosen at random (from `seed`) with independent random streams
+/// and as many photons as the stored entry used, and compare.
+pub fn check(
+    tables: &ReflectanceTables,
+    samples: usize,
+    seed: u64,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<CheckReport, OpticsError> {
+    if samples == 0 {
+        return Err(OpticsError::Other("check at least one table entry (--samples >= 1)".into()));
+    }
+    let g = &tables.grid;
+    let o = tables.optics;
+    let picks: Vec<(Convention, usize, usize)> = (0..samples as u64)
+        .map(|k| {
+            let h = mix64(seed ^ mix64(k + 1));
+            let c = Convention::ALL[(h & 1) as usize];
+            let i = ((h >> 1) % g.n_albedo as u64) as usize;
+            let j = ((h >> 20) % g.n_tau as u64) as usize;
+            (c, i, j)
+        })
+        .collect();
+    let mut out = Vec::with_capacity(samples);
+    for (k, &(c, i, j)) in picks.iter().enumerate() {
+        let t = tables.table(c);
+        let slab = Slab {
+            albedo: g.albedo_at(i),
+            sigma_t_per_mm: 1.0,
+            thickness_mm: g.tau_at(j).unwrap_or(f64::INFINITY),
+            n_above: o.n_above,
+            n_slab: o.n_slab,
+            n_below: o.n_below,
+        };
+        let photons = t.photons[i][j].max(1);
+        // A stream the build never used: different seed mixing than column_seed.
+        let run_seed = mix64(seed.wrapping_add(0x5eed_c4ec) ^ mix64((k as u64) << 8 | 0xc4));
+        let r = Simulation::new(slab, source_of(c), None, None)?.run(photons, run_seed)?;
+        let e = estimate_of(c, &r);
+        let (stored, stored_se) = (t.reflectance[i][j], t.std_error[i][j]);
+        let se = stored_se.hypot(e.std_error);
+        let deviation_se = if se > 0.0 {
+            (e.value - stored) / se
+        } else if e.value == stored {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+        out.push(CheckSample {
+            convention: c,
+            albedo: g.albedo_at(i),
+            optical_thickness: g.tau_at(j),
+            stored,
+            stored_std_error: stored_se,
+            simulated: e.value,
+            simulated_std_error: e.std_error,
+            deviation_se,
+        });
+        progress(k + 1, samples);
+    }
+    let worst = out
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.deviation_se.abs().total_cmp(&b.1.deviation_se.abs()))
+        .map(|(k, _)| k);
+    let max_abs_deviation_se = worst.map(|k| out[k].deviation_se.abs()).unwrap_or(0.0);
+    Ok(CheckReport { samples: out, max_abs_deviation_se, worst })
+}

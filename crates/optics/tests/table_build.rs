@@ -1,0 +1,114 @@
+//! Building a (small) table end to end, re-checking it against independent runs, its file round
+//! trip, and the loader's response to damaged files (property test: never a panic).
+
+use std::sync::OnceLock;
+
+use proptest::prelude::*;
+use tintlab_optics::reflectance_table::{build, check, BuildSpec, Convention, ReflectanceTables};
+
+fn small() -> &'static ReflectanceTables {
+    static T: OnceLock<ReflectanceTables> = OnceLock::new();
+    T.get_or_init(|| {
+        let spec = BuildSpec {
+            n_albedo: 6,
+            albedo_max: 0.999,
+            n_tau: 5,
+            tau_min: 0.1,
+            tau_max_finite: 10.0,
+            target_relative_se: 0.02,
+            batch_photons: 512,
+            ..BuildSpec::default()
+        };
+        build(&spec, Some("test".into()), &|_, _| {}).unwrap()
+    })
+}
+
+#[test]
+fn small_build_has_metadata_and_meets_its_target() {
+    let t = small();
+    assert_eq!(t.grid.n_albedo, 6);
+    assert_eq!(t.grid.optical_thickness.len(), 5);
+    assert_eq!(t.build.created.as_deref(), Some("test"));
+    for c in Convention::ALL {
+        let tab = t.table(c);
+        for i in 0..6 {
+            for j in 0..5 {
+                let (r, se) = (tab.reflectance[i][j], tab.std_error[i][j]);
+                assert!(se <= (0.02 * r).max(t.build.absolute_se_floor) || tab.photons[i][j] >= t.build.max_batches * t.build.batch_photons);
+            }
+            // Reflectance grows with optical thickness (same albedo), up to the semi-infinite one.
+            assert!(tab.reflectance[i].windows(2).all(|w| w[1] >= w[0] - 3.0 * 0.02 * w[1] - 1e-4));
+        }
+        // Albedo 0: no scattering, no diffuse reflectance.
+        assert!(tab.reflectance[0].iter().all(|&r| r == 0.0));
+    }
+}
+
+#[test]
+fn check_against_independent_runs() {
+    let report = check(small(), 12, 3, &|_, _| {}).unwrap();
+    assert_eq!(report.samples.len(), 12);
+    // Independent streams: the stored and re-simulated values differ, but only by noise.
+    assert!(report.samples.iter().any(|s| s.simulated != s.stored));
+    assert!(report.max_abs_deviation_se < 4.0, "{report:?}");
+    assert!(check(small(), 0, 3, &|_, _| {}).is_err());
+}
+
+#[test]
+fn file_round_trip_and_validation() {
+    let t = small();
+    let text = t.to_json();
+    let back = ReflectanceTables::from_json(&text).unwrap();
+    assert_eq!(&back, t);
+    // Unknown fields (a later version's per-cell profiles) are ignored by this reader.
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["tables"]["device_45_0"]["profiles"] = serde_json::json!([[1, 2], [3]]);
+    assert!(ReflectanceTables::from_json(&v.to_string()).is_ok());
+    // A newer format version is refused with advice.
+    let mut w = v.clone();
+    w["format_version"] = serde_json::json!(99);
+    assert!(ReflectanceTables::from_json(&w.to_string()).unwrap_err().to_string().contains("table build"));
+    // Wrong shapes and bad values are refused.
+    let mut w = v.clone();
+    w["tables"]["normal_diffuse_sce"]["reflectance"][2] = serde_json::json!([0.1]);
+    assert!(ReflectanceTables::from_json(&w.to_string()).is_err());
+    let mut w = v.clone();
+    w["tables"]["normal_diffuse_sce"]["reflectance"][2][1] = serde_json::json!(-0.5);
+    assert!(ReflectanceTables::from_json(&w.to_string()).is_err());
+    let mut w = v;
+    w["tables"].as_object_mut().unwrap().remove("device_45_0");
+    assert!(ReflectanceTables::from_json(&w.to_string()).unwrap_err().to_string().contains("device_45_0"));
+    assert!(ReflectanceTables::from_json("{").is_err());
+    assert!(ReflectanceTables::load(std::path::Path::new("/nonexistent/tables.json")).unwrap_err().to_string().contains("/nonexistent"));
+}
+
+#[test]
+fn bad_build_specs_are_refused() {
+    let bad = BuildSpec { n_albedo: 2, ..BuildSpec::default() };
+    assert!(build(&bad, None, &|_, _| {}).is_err());
+    let bad = BuildSpec { tau_min: 0.0, ..BuildSpec::default() };
+    assert!(build(&bad, None, &|_, _| {}).is_err());
+    let bad = BuildSpec { batch_photons: 0, ..BuildSpec::default() };
+    assert!(build(&bad, None, &|_, _| {}).is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+    /// Damaged files (a byte replaced, or the text cut short) load or fail cleanly; when one still
+    /// loads, lookups on it never panic.
+    #[test]
+    fn damaged_files_never_panic(pos in 0usize..100_000, byte in any::<u8>(), cut in any::<bool>()) {
+        let text = small().to_json();
+        let mut bytes = text.into_bytes();
+        let pos = pos % bytes.len();
+        if cut { bytes.truncate(pos) } else { bytes[pos] = byte }
+        if let Ok(s) = String::from_utf8(bytes) {
+            if let Ok(t) = ReflectanceTables::from_json(&s) {
+                for c in Convention::ALL {
+                    let _ = t.lookup(c, 0.7, 1.3);
+                    let _ = t.invert(c, 0.1, f64::INFINITY);
+                }
+            }
+        }
+    }
+}

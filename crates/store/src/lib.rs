@@ -1,0 +1,90 @@
+//! tintlab-store: the lab's memory in one SQLite file. Materials and their lots, every physical
+//! container (master batches, dilutions, base stock, final mixes, cured samples) with its mass,
+//! its composition computed from what went in, and its lineage; the append-only log of confirmed
+//! weighings; the planner's plans and the bench's progress through them; samples, measurements,
+//! pigment sets and recipes as JSON in the shared formats.
+//!
+//! Every write is one transaction (`BEGIN IMMEDIATE`, WAL, synchronous=FULL): a confirmed
+//! weighing is on disk when [`Store::record_weighing`] returns, and two processes never lose each
+//! other's updates. Masses are exact integer nanograms inside, grams at the API.
+
+pub mod check;
+pub mod csv_io;
+pub mod domain;
+pub mod error;
+pub mod mass;
+pub mod open;
+
+mod containers;
+mod materials;
+mod plans;
+mod records;
+mod rows;
+mod weighing;
+
+use std::path::{Path, PathBuf};
+
+use rusqlite::{Connection, Transaction, TransactionBehavior};
+
+pub use check::{CheckReport, Problem};
+pub use csv_io::ImportSummary;
+pub use domain::*;
+pub use error::{Result, StoreError};
+pub use open::{OpenReport, MIGRATIONS};
+
+/// An open lab database.
+pub struct Store {
+    conn: Connection,
+    path: PathBuf,
+    report: OpenReport,
+}
+
+impl Store {
+    /// Open or create the database at `path`, migrating it to the latest schema (with a backup
+    /// first when an existing file is behind).
+    pub fn open(path: impl AsRef<Path>) -> Result<Store> {
+        let path = path.as_ref();
+        let (conn, report) = open::open(path)?;
+        Ok(Store { conn, path: path.to_path_buf(), report })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// What opening did (created, migrated from which version, backup path).
+    pub fn open_report(&self) -> &OpenReport {
+        &self.report
+    }
+
+    pub fn schema_version(&self) -> Result<usize> {
+        open::user_version(&self.conn)
+    }
+
+    /// A consistent copy of the database at `dest` (which must not exist), safe while others write.
+    pub fn backup(&self, dest: impl AsRef<Path>) -> Result<()> {
+        open::backup_to(&self.conn, dest.as_ref())
+    }
+
+    /// The raw connection, for tests and read-only tools.
+    pub fn connection(&self) -> &Connection {
+        &self.conn
+    }
+
+    /// Run `f` in one write transaction, taken at once (`BEGIN IMMEDIATE`) so that what `f` reads
+    /// cannot change before it writes. Any error rolls everything back.
+    fn write<T>(&mut self, f: impl FnOnce(&Transaction<'_>) -> Result<T>) -> Result<T> {
+        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+        let out = f(&tx)?;
+        tx.commit()?;
+        Ok(out)
+    }
+}
+
+pub(crate) fn now() -> chrono::DateTime<chrono::Utc> {
+    chrono::Utc::now()
+}
+
+pub(crate) fn today() -> chrono::NaiveDate {
+    chrono::Local::now().date_naive()
+}

@@ -1,0 +1,235 @@
+//! `tintlab table build|check|lookup|invert`: the Monte Carlo reflectance tables (issue 2).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context as _, Result};
+use clap::{Args, Subcommand};
+use serde_json::json;
+use tintlab_optics::reflectance_table::{self, BuildSpec, Convention, ReflectanceTables, SHIPPED_FILE_NAME};
+
+use super::mc::parse_thickness;
+use super::{emit, Context};
+
+#[derive(Debug, Args)]
+pub struct TableArgs {
+    #[command(subcommand)]
+    pub command: TableCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum TableCommand {
+    /// Rebuild both tables (device_45_0 and normal_diffuse_sce) by Monte Carlo (minutes, all cores).
+    Build(BuildArgs),
+    /// Re-simulate random table entries and report the largest deviation in standard errors.
+    Check(CheckArgs),
+    /// Interpolated reflectance at an albedo and optical thickness.
+    Lookup(LookupArgs),
+    /// The albedo that gives a reflectance at an optical thickness.
+    Invert(InvertArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TableFileArg {
+    /// Table file to use (default: the shipped data/tables/reflectance_tables.json).
+    #[arg(long, value_name = "FILE")]
+    pub table: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct BuildArgs {
+    /// Directory to write reflectance_tables.json into (default: the shipped data/tables).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Base random seed.
+    #[arg(long, default_value_t = BuildSpec::default().seed)]
+    pub seed: u64,
+    /// Albedo nodes (uniform in sqrt(1 - albedo)).
+    #[arg(long = "albedo-nodes", default_value_t = BuildSpec::default().n_albedo)]
+    pub albedo_nodes: usize,
+    /// Optical-thickness nodes, the semi-infinite one included (uniform in ln tau).
+    #[arg(long = "tau-nodes", default_value_t = BuildSpec::default().n_tau)]
+    pub tau_nodes: usize,
+    /// Target standard error of each entry relative to its value.
+    #[arg(long = "target-se", default_value_t = BuildSpec::default().target_relative_se)]
+    pub target_se: f64,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// How many random entries to re-simulate.
+    #[arg(long, default_value_t = 20)]
+    pub samples: usize,
+    /// Seed choosing the entries and their new random streams.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub file: TableFileArg,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct LookupArgs {
+    /// Reduced albedo in [0, 1].
+    #[arg(long, allow_hyphen_values = true)]
+    pub albedo: f64,
+    /// Optical thickness sigma_t * d, or `inf`.
+    #[arg(long = "optical-thickness", allow_hyphen_values = true, value_parser = parse_thickness)]
+    pub optical_thickness: f64,
+    /// device_45_0 (the paper's rho, eq. 6) or normal_diffuse_sce (Rd, specular excluded).
+    #[arg(long, value_parser = parse_convention)]
+    pub convention: Convention,
+    #[command(flatten)]
+    pub file: TableFileArg,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct InvertArgs {
+    /// Reflectance in the given convention.
+    #[arg(long, allow_hyphen_values = true)]
+    pub reflectance: f64,
+    /// Optical thickness sigma_t * d, or `inf`.
+    #[arg(long = "optical-thickness", allow_hyphen_values = true, value_parser = parse_thickness)]
+    pub optical_thickness: f64,
+    /// device_45_0 (the paper's rho, eq. 6) or normal_diffuse_sce (Rd, specular excluded).
+    #[arg(long, value_parser = parse_convention)]
+    pub convention: Convention,
+    #[command(flatten)]
+    pub file: TableFileArg,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_convention(text: &str) -> Result<Convention, String> {
+    text.parse::<Convention>().map_err(|e| e.to_string())
+}
+
+fn default_table_path() -> PathBuf {
+    crate::paths::shipped_data_dir().join("tables").join(SHIPPED_FILE_NAME)
+}
+
+fn load(file: &TableFileArg) -> Result<ReflectanceTables> {
+    let path = file.table.clone().unwrap_or_else(default_table_path);
+    if file.table.is_none() && !path.exists() {
+        anyhow::bail!("no reflectance tables at {}: run `tintlab table build` (or pass --table FILE)", path.display());
+    }
+    Ok(ReflectanceTables::load(&path)?)
+}
+
+fn tau_text(tau: f64) -> String {
+    if tau.is_finite() {
+        format!("{tau}")
+    } else {
+        "inf (semi-infinite)".into()
+    }
+}
+
+pub fn run(args: &TableArgs, _ctx: &Context) -> Result<()> {
+    match &args.command {
+        TableCommand::Build(a) => build(a),
+        TableCommand::Check(a) => check(a),
+        TableCommand::Lookup(a) => {
+            let tables = load(&a.file)?;
+            let r = tables.lookup(a.convention, a.albedo, a.optical_thickness)?;
+            emit(a.json, &json!({ "reflectance": r }), || {
+                format!(
+                    "reflectance {r:.5} ({}) at albedo {}, optical thickness {}",
+                    a.convention,
+                    a.albedo,
+                    tau_text(a.optical_thickness)
+                )
+            })
+        }
+        TableCommand::Invert(a) => {
+            let tables = load(&a.file)?;
+            let albedo = tables.invert(a.convention, a.reflectance, a.optical_thickness)?;
+            emit(a.json, &json!({ "albedo": albedo }), || {
+                format!(
+                    "albedo {albedo:.6} gives reflectance {} ({}) at optical thickness {}",
+                    a.reflectance,
+                    a.convention,
+                    tau_text(a.optical_thickness)
+                )
+            })
+        }
+    }
+}
+
+fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} (eta {eta})")
+            .expect("valid template"),
+    );
+    bar.set_message(what.to_string());
+    bar
+}
+
+fn build(a: &BuildArgs) -> Result<()> {
+    let spec = BuildSpec { seed: a.seed, n_albedo: a.albedo_nodes, n_tau: a.tau_nodes, target_relative_se: a.target_se, ..BuildSpec::default() };
+    let out_dir = a.out.clone().unwrap_or_else(|| crate::paths::shipped_data_dir().join("tables"));
+    std::fs::create_dir_all(&out_dir).with_context(|| format!("cannot create {}", out_dir.display()))?;
+    let out = out_dir.join(SHIPPED_FILE_NAME);
+    let grid = spec.grid()?;
+    let bar = progress_bar(2 * grid.n_albedo * grid.n_tau, "simulating table cells");
+    let created = Some(chrono::Utc::now().to_rfc3339());
+    let tables = reflectance_table::build(&spec, created, &|done, _| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
+    write_atomically(&out, &tables.to_json())?;
+    tracing::info!(file = %out.display(), seconds = tables.build.seconds, "table build done");
+    let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
+    emit(
+        a.json,
+        &json!({ "file": out.display().to_string(), "seconds": tables.build.seconds, "bytes": bytes,
+                 "albedo_nodes": grid.n_albedo, "tau_nodes": grid.n_tau }),
+        || {
+            format!(
+                "wrote {} ({} x {} entries per convention, {:.0} kB) in {:.0} s",
+                out.display(),
+                grid.n_albedo,
+                grid.n_tau,
+                bytes as f64 / 1e3,
+                tables.build.seconds
+            )
+        },
+    )
+}
+
+/// Write to a temporary file beside `path`, then rename: a crash never leaves half a table.
+fn write_atomically(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))?;
+    Ok(())
+}
+
+fn check(a: &CheckArgs) -> Result<()> {
+    let tables = load(&a.file)?;
+    let bar = progress_bar(a.samples, "re-simulating entries");
+    let report = reflectance_table::check(&tables, a.samples, a.seed, &|done, _| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
+    emit(a.json, &report, || {
+        let mut s = String::from("convention          albedo     tau        stored     simulated  deviation (SE)\n");
+        for x in &report.samples {
+            s += &format!(
+                "{:<19} {:<10.6} {:<10} {:<10.5} {:<10.5} {:+.2}\n",
+                x.convention.as_str(),
+                x.albedo,
+                x.optical_thickness.map(|t| format!("{t:.4}")).unwrap_or("inf".into()),
+                x.stored,
+                x.simulated,
+                x.deviation_se
+            );
+        }
+        s += &format!("largest deviation: {:.2} standard errors over {} entries", report.max_abs_deviation_se, report.samples.len());
+        s
+    })
+}

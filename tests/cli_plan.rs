@@ -1,0 +1,249 @@
+//! `tintlab plan` end to end: JSON keys of issue 6, the readable output, --out, shelf stock from
+//! a file and from a lab database, and clear errors.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use tintlab_dilution::Plan;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn tintlab(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_tintlab"))
+        .args(args)
+        .env_remove("TINTLAB_DB")
+        .env("TINTLAB_LOG_FILE", dir.join("log.txt"))
+        .output()
+        .unwrap()
+}
+
+fn table2() -> String {
+    root()
+        .join("data/recipes/papas2013-table2.json")
+        .display()
+        .to_string()
+}
+
+#[test]
+fn json_has_the_issue_keys() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = tintlab(&["plan", &table2(), "--mass", "300", "--json"], dir.path());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in ["steps", "parts", "weighings", "waste_grams", "dropped"] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    let step = &v["steps"][0];
+    for k in ["id", "label", "inputs", "fractions", "total_grams", "feeds"] {
+        assert!(step.get(k).is_some(), "missing step key {k}");
+    }
+    assert!(step["inputs"][0].get("from").is_some() && step["inputs"][0].get("grams").is_some());
+    assert_eq!(v["parts"].as_array().unwrap().len(), 9);
+    for k in ["recipe", "label", "fractions", "relative_error"] {
+        assert!(v["parts"][0].get(k).is_some(), "missing part key {k}");
+    }
+    let plan: Plan = serde_json::from_value(v).unwrap();
+    assert!(plan.weighings > 9 * 5);
+}
+
+#[test]
+fn human_output_and_out_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_path = dir.path().join("plan.json");
+    let one = root()
+        .join("data/recipes/papas2013-table2/low-fat-milk.json")
+        .display()
+        .to_string();
+    let out = tintlab(
+        &[
+            "plan",
+            &one,
+            "--count",
+            "2",
+            "--out",
+            out_path.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    for needle in [
+        "Dilution tree",
+        "Steps in working order",
+        "master batch green 5 %",
+        "catalyst (part B)",
+        " g",
+        "+- ",
+    ] {
+        assert!(text.contains(needle), "missing {needle:?} in\n{text}");
+    }
+    let plan: Plan = serde_json::from_str(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
+    assert_eq!(plan.parts.len(), 1);
+    assert_eq!(plan.parts[0].count, 2);
+    // Two 300 g parts from one 600 g mix: catalyst 600 / 11 g.
+    let last = plan.steps.last().unwrap();
+    assert!((last.total_grams - 600.0).abs() < 1e-9);
+    assert!((last.inputs.last().unwrap().grams - 600.0 / 11.0).abs() < 1e-9);
+}
+
+#[test]
+fn stock_file_is_reused() {
+    let dir = tempfile::tempdir().unwrap();
+    let stock = root()
+        .join("data/examples/stock-example.json")
+        .display()
+        .to_string();
+    let out = tintlab(
+        &[
+            "plan",
+            &table2(),
+            "--stock",
+            &stock,
+            "--today",
+            "2026-12-13",
+            "--json",
+        ],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let with: Plan = serde_json::from_slice(&out.stdout).unwrap();
+    let out = tintlab(&["plan", &table2(), "--json"], dir.path());
+    let without: Plan = serde_json::from_slice(&out.stdout).unwrap();
+    let used: Vec<&str> = with.stock_used.iter().map(|s| s.label.as_str()).collect();
+    assert!(
+        used.contains(&"G-0042") && used.contains(&"B-0017"),
+        "{used:?}"
+    );
+    let skipped: BTreeMap<&str, &str> = with
+        .stock_skipped
+        .iter()
+        .map(|s| (s.label.as_str(), s.reason.as_str()))
+        .collect();
+    assert!(skipped["Y-0008"].contains("expired"));
+    assert!(skipped["MIX-0003"].contains("2 pigments"));
+    assert!(with.weighings < without.weighings);
+    for u in &with.stock_used {
+        assert!(u.grams_taken <= u.grams_before);
+    }
+}
+
+#[test]
+fn stock_from_lab_database() {
+    use tintlab_store::{
+        ContainerKind, MaterialKind, NewContainer, NewMaterial, OpeningContents, Store,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("lab.sqlite");
+    {
+        let mut store = Store::open(&db).unwrap();
+        for (name, kind) in [
+            ("base", MaterialKind::BaseA),
+            ("green", MaterialKind::Pigment),
+        ] {
+            store
+                .add_material(&NewMaterial {
+                    name: name.into(),
+                    kind,
+                    supplier: None,
+                    colour_ref: None,
+                    mix_ratio_a_per_b: None,
+                })
+                .unwrap();
+        }
+        let contents = OpeningContents {
+            mass_g: 60.0,
+            fractions: BTreeMap::from([("green".to_string(), 0.05 / 2048.0)]),
+            remainder: Some("base".into()),
+        };
+        store
+            .add_container(
+                "G-DB-1",
+                &NewContainer::of_kind(ContainerKind::Dilution),
+                Some(&contents),
+            )
+            .unwrap();
+    }
+    let one = root()
+        .join("data/recipes/papas2013-table2/low-fat-milk.json")
+        .display()
+        .to_string();
+    let out = tintlab(
+        &["--db", db.to_str().unwrap(), "plan", &one, "--json"],
+        dir.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let plan: Plan = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(plan.stock_used.len(), 1, "{:?}", plan.stock_skipped);
+    assert_eq!(plan.stock_used[0].label, "G-DB-1");
+    // The whole green ladder (11 halvings) comes off the shelf: 37 - 22 weighings.
+    assert_eq!(plan.weighings, 15);
+}
+
+#[test]
+fn clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.json");
+    std::fs::write(
+        &bad,
+        r#"{"name": "too much", "fractions": {"white": 0.04, "yellow": 0.02}}"#,
+    )
+    .unwrap();
+    let out = tintlab(&["plan", bad.to_str().unwrap()], dir.path());
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("cure limit") && err.contains("too much"),
+        "{err}"
+    );
+
+    let out = tintlab(&["plan", &table2(), "--mass", "60"], dir.path());
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("too small") && err.contains("would work"),
+        "{err}"
+    );
+
+    let stock = root()
+        .join("data/examples/stock-example.json")
+        .display()
+        .to_string();
+    let db = dir.path().join("none.sqlite");
+    let out = tintlab(
+        &[
+            "--db",
+            db.to_str().unwrap(),
+            "plan",
+            &table2(),
+            "--stock",
+            &stock,
+        ],
+        dir.path(),
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not both"));
+    let out = tintlab(
+        &["--db", db.to_str().unwrap(), "plan", &table2()],
+        dir.path(),
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no lab database"));
+    assert!(!db.exists(), "planning must not create a database");
+}
