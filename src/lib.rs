@@ -2,6 +2,9 @@
 //! between the numerical core crates (`crates/optics`, ...) and the I/O crates (storage,
 //! balance, sheets). Nothing numerical is implemented here.
 
+pub mod bench;
 pub mod cli;
+pub mod demo;
 pub mod logging;
 pub mod paths;
+pub mod tui;

@@ -12,10 +12,19 @@ fuzz_target!(|data: &[u8]| {
         if let Ok(Frame::Weight { echo, weight: w }) = mt_sics::parse_line(line) {
             assert!(w.value.is_finite());
             assert!(line.iter().all(|b| (0x20..0x7f).contains(b) || *b == b'\r'));
-            assert!(w.unit.bytes().all(|b| b.is_ascii_alphabetic() || b == b'/' || b == b'%'));
+            assert!(w
+                .unit
+                .bytes()
+                .all(|b| b.is_ascii_alphabetic() || b == b'/' || b == b'%'));
             let _ = &echo;
             if w.unit != "PC" {
-                let again = mt_sics::format_weight(echo.as_deref().unwrap_or("S"), w.value, w.decimals, &w.unit, w.stable);
+                let again = mt_sics::format_weight(
+                    echo.as_deref().unwrap_or("S"),
+                    w.value,
+                    w.decimals,
+                    &w.unit,
+                    w.stable,
+                );
                 match mt_sics::parse_line(again.as_bytes()) {
                     Ok(Frame::Weight { weight: w2, .. }) => assert_eq!(w, w2, "{again:?}"),
                     other => panic!("{again:?} does not parse back: {other:?}"),

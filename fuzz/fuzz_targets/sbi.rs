@@ -12,7 +12,10 @@ fuzz_target!(|data: &[u8]| {
         if let Ok(Frame::Weight { echo, weight: w }) = sbi::parse_line(line) {
             assert!(w.value.is_finite());
             assert!(line.iter().all(|b| (0x20..0x7f).contains(b) || *b == b'\r'));
-            assert!(w.unit.bytes().all(|b| b.is_ascii_alphabetic() || b == b'/' || b == b'%'));
+            assert!(w
+                .unit
+                .bytes()
+                .all(|b| b.is_ascii_alphabetic() || b == b'/' || b == b'%'));
             let _ = &echo;
             if w.unit != "PC" {
                 let again = sbi::format_weight(w.value, w.decimals, &w.unit, None);

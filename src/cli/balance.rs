@@ -10,8 +10,8 @@ use clap::{Args, Subcommand, ValueEnum};
 use serde_json::json;
 use tintlab_balance::settings::{parse_data_bits, parse_flow, parse_parity, parse_stop_bits};
 use tintlab_balance::{
-    detect, parse_script_file, Balance, BalanceConfig, ProtocolKind, SerialBalance, SettingsOverride, SimConfig,
-    SimulatedBalance, StabilityConfig, StableRule,
+    detect, parse_script_file, Balance, BalanceConfig, ProtocolKind, SerialBalance,
+    SettingsOverride, SimConfig, SimulatedBalance, StabilityConfig, StableRule,
 };
 
 use super::{emit, Context};
@@ -207,13 +207,21 @@ fn overrides(a: &PortArgs) -> SettingsOverride {
 }
 
 /// Open the port with the chosen protocol, or detect it.
-fn connect(a: &PortArgs, stability: Option<(StabilityConfig, StableRule)>) -> Result<SerialBalance> {
+fn connect(
+    a: &PortArgs,
+    stability: Option<(StabilityConfig, StableRule)>,
+) -> Result<SerialBalance> {
     let o = overrides(a);
     let (protocol, settings) = match a.protocol.kind() {
         Some(p) => (p, o.apply(p.default_settings())),
         None => {
-            let d = detect(&a.port, &ProtocolKind::ALL, &o, Duration::from_millis(a.timeout_ms.clamp(100, 1000)))
-                .context("auto-detecting the balance protocol")?;
+            let d = detect(
+                &a.port,
+                &ProtocolKind::ALL,
+                &o,
+                Duration::from_millis(a.timeout_ms.clamp(100, 1000)),
+            )
+            .context("auto-detecting the balance protocol")?;
             tracing::info!(protocol = %d.protocol, settings = %d.settings, reply = %d.reply, "balance detected");
             (d.protocol, d.settings)
         }
@@ -230,10 +238,17 @@ fn connect(a: &PortArgs, stability: Option<(StabilityConfig, StableRule)>) -> Re
 
 fn read(a: &ReadArgs) -> Result<()> {
     if !(a.spread_g.is_finite() && a.spread_g >= 0.0) {
-        bail!("--spread-g must be a mass of at least 0 g, not {}", a.spread_g);
+        bail!(
+            "--spread-g must be a mass of at least 0 g, not {}",
+            a.spread_g
+        );
     }
-    if !(a.stable_timeout_s.is_finite() && a.stable_timeout_s > 0.0 && a.stable_timeout_s <= 3600.0) {
-        bail!("--stable-timeout-s must be between 0 and 3600 s, not {}", a.stable_timeout_s);
+    if !(a.stable_timeout_s.is_finite() && a.stable_timeout_s > 0.0 && a.stable_timeout_s <= 3600.0)
+    {
+        bail!(
+            "--stable-timeout-s must be between 0 and 3600 s, not {}",
+            a.stable_timeout_s
+        );
     }
     let rule = match a.stable_rule {
         RuleChoice::Both => StableRule::Both,
@@ -241,7 +256,10 @@ fn read(a: &ReadArgs) -> Result<()> {
         RuleChoice::Tintlab => StableRule::Tintlab,
         RuleChoice::Either => StableRule::Either,
     };
-    let stab = StabilityConfig { spread_g: a.spread_g, window: Duration::from_millis(a.window_ms) };
+    let stab = StabilityConfig {
+        spread_g: a.spread_g,
+        window: Duration::from_millis(a.window_ms),
+    };
     let mut b = connect(&a.port, Some((stab, rule)))?;
     let r = if a.stable {
         b.read_stable(Duration::from_secs_f64(a.stable_timeout_s))
@@ -282,12 +300,16 @@ fn simple(a: &PortArgs, what: &str) -> Result<()> {
     }
     .with_context(|| format!("{what} on {}", a.port))?;
     let value = json!({ "done": what, "protocol": b.protocol(), "port": a.port });
-    emit(a.json, &value, || format!("{what}: done ({} on {})", b.protocol(), a.port))
+    emit(a.json, &value, || {
+        format!("{what}: done ({} on {})", b.protocol(), a.port)
+    })
 }
 
 fn identify(a: &PortArgs) -> Result<()> {
     let mut b = connect(a, None)?;
-    let id = b.identify().with_context(|| format!("identifying the balance on {}", a.port))?;
+    let id = b
+        .identify()
+        .with_context(|| format!("identifying the balance on {}", a.port))?;
     let settings = b.config().settings.to_string();
     let value = json!({
         "protocol": id.protocol,
@@ -302,21 +324,35 @@ fn identify(a: &PortArgs) -> Result<()> {
             "{} balance at {} ({settings})\nmodel:  {}\nserial: {}",
             id.protocol,
             a.port,
-            id.model.as_deref().unwrap_or("(the protocol has no model query)"),
+            id.model
+                .as_deref()
+                .unwrap_or("(the protocol has no model query)"),
             id.serial.as_deref().unwrap_or("(not reported)")
         )
     })
 }
 
 fn list(a: &ListArgs) -> Result<()> {
-    let ports = tintlab_balance::port::list().map_err(anyhow::Error::msg).context("listing serial ports")?;
+    let ports = tintlab_balance::port::list()
+        .map_err(anyhow::Error::msg)
+        .context("listing serial ports")?;
     emit(a.json, &json!({ "ports": ports }), || {
         if ports.is_empty() {
             "no serial ports found (plug the balance's cable in; USB adapters appear as /dev/ttyUSB* or /dev/ttyACM*)".into()
         } else {
             ports
                 .iter()
-                .map(|p| format!("{}  {}{}", p.path, p.kind, p.by_id.as_deref().map(|b| format!("  ({b})")).unwrap_or_default()))
+                .map(|p| {
+                    format!(
+                        "{}  {}{}",
+                        p.path,
+                        p.kind,
+                        p.by_id
+                            .as_deref()
+                            .map(|b| format!("  ({b})"))
+                            .unwrap_or_default()
+                    )
+                })
                 .collect::<Vec<_>>()
                 .join("\n")
         }
@@ -330,11 +366,15 @@ fn simulate(a: &SimulateArgs) -> Result<()> {
         SimProtocol::Ohaus => ProtocolKind::Ohaus,
         SimProtocol::And => ProtocolKind::And,
     };
-    if !(a.resolution_g > 0.0 && a.resolution_g <= 1.0) || !(a.capacity_g > 0.0 && a.capacity_g < 1e5) {
+    let sizes_ok =
+        a.resolution_g > 0.0 && a.resolution_g <= 1.0 && a.capacity_g > 0.0 && a.capacity_g < 1e5;
+    if !sizes_ok {
         bail!("--resolution-g must be in (0, 1] g and --capacity-g in (0, 100000) g");
     }
     let script = match &a.script {
-        Some(p) => parse_script_file(p).with_context(|| format!("reading the script {}", p.display()))?,
+        Some(p) => {
+            parse_script_file(p).with_context(|| format!("reading the script {}", p.display()))?
+        }
         None => Vec::new(),
     };
     let mut c = SimConfig::new(protocol);
@@ -346,7 +386,8 @@ fn simulate(a: &SimulateArgs) -> Result<()> {
     c.drift_g_per_s = a.drift_g_per_s;
     c.seed = a.seed;
     c.sbi_id = a.sbi_22;
-    let sim = SimulatedBalance::start(c).context("starting the simulated balance (pseudo-terminal)")?;
+    let sim =
+        SimulatedBalance::start(c).context("starting the simulated balance (pseudo-terminal)")?;
     let path = sim.path().display().to_string();
     let value = json!({ "path": path, "protocol": protocol });
     emit(a.json, &value, || {

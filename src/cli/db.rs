@@ -68,7 +68,8 @@ struct BackupOut {
 pub fn run(args: &DbArgs, ctx: &Context) -> Result<()> {
     match &args.command {
         DbCommand::Init { json } => {
-            let store = Store::open(&ctx.db).with_context(|| format!("cannot open or create {}", ctx.db.display()))?;
+            let store = Store::open(&ctx.db)
+                .with_context(|| format!("cannot open or create {}", ctx.db.display()))?;
             let r = store.open_report();
             let out = InitOut {
                 db: ctx.db.display().to_string(),
@@ -79,11 +80,20 @@ pub fn run(args: &DbArgs, ctx: &Context) -> Result<()> {
             };
             emit(*json, &out, || {
                 let mut s = if out.created {
-                    format!("created the lab database {} (schema version {})", out.db, out.schema_version)
+                    format!(
+                        "created the lab database {} (schema version {})",
+                        out.db, out.schema_version
+                    )
                 } else if out.from_version < out.schema_version {
-                    format!("migrated {} from schema version {} to {}", out.db, out.from_version, out.schema_version)
+                    format!(
+                        "migrated {} from schema version {} to {}",
+                        out.db, out.from_version, out.schema_version
+                    )
                 } else {
-                    format!("{} is up to date (schema version {})", out.db, out.schema_version)
+                    format!(
+                        "{} is up to date (schema version {})",
+                        out.db, out.schema_version
+                    )
                 };
                 if let Some(b) = &out.backup {
                     s.push_str(&format!("\nbackup of the previous version: {b}"));
@@ -104,7 +114,9 @@ pub fn run(args: &DbArgs, ctx: &Context) -> Result<()> {
                     report.weighings_checked
                 );
                 if report.ok() {
-                    s.push_str("\nok: every container's mass and composition agree with its history");
+                    s.push_str(
+                        "\nok: every container's mass and composition agree with its history",
+                    );
                 } else {
                     for p in &report.problems {
                         s.push_str(&format!("\nPROBLEM {}: {}", p.subject, p.message));
@@ -123,13 +135,17 @@ pub fn run(args: &DbArgs, ctx: &Context) -> Result<()> {
         }
         DbCommand::Backup { path, json } => {
             let store = open_existing(&ctx.db)?;
-            store.backup(path).with_context(|| format!("cannot back up to {}", path.display()))?;
+            store
+                .backup(path)
+                .with_context(|| format!("cannot back up to {}", path.display()))?;
             let out = BackupOut {
                 db: ctx.db.display().to_string(),
                 backup: path.display().to_string(),
                 bytes: std::fs::metadata(path).map(|m| m.len()).unwrap_or(0),
             };
-            emit(*json, &out, || format!("copied {} to {} ({} bytes)", out.db, out.backup, out.bytes))
+            emit(*json, &out, || {
+                format!("copied {} to {} ({} bytes)", out.db, out.backup, out.bytes)
+            })
         }
     }
 }

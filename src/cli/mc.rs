@@ -45,10 +45,20 @@ pub struct McArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Radial bin width of the profile, mm.
-    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true, value_name = "MM")]
+    #[arg(
+        long,
+        default_value_t = 0.1,
+        allow_hyphen_values = true,
+        value_name = "MM"
+    )]
     pub dr: f64,
     /// Largest radius of the profile, mm.
-    #[arg(long = "r-max", default_value_t = 10.0, allow_hyphen_values = true, value_name = "MM")]
+    #[arg(
+        long = "r-max",
+        default_value_t = 10.0,
+        allow_hyphen_values = true,
+        value_name = "MM"
+    )]
     pub r_max: f64,
     /// Print JSON instead of text.
     #[arg(long)]
@@ -59,7 +69,9 @@ pub struct McArgs {
 pub fn parse_thickness(text: &str) -> Result<f64, String> {
     match text.trim().to_ascii_lowercase().as_str() {
         "inf" | "infinity" | "semi-infinite" => Ok(f64::INFINITY),
-        other => other.parse::<f64>().map_err(|_| format!("{text:?} is not a thickness: give mm (e.g. 2.5) or `inf`")),
+        other => other
+            .parse::<f64>()
+            .map_err(|_| format!("{text:?} is not a thickness: give mm (e.g. 2.5) or `inf`")),
     }
 }
 
@@ -82,7 +94,10 @@ pub fn run(args: &McArgs, _ctx: &Context) -> Result<()> {
     let settings = Settings {
         photons: args.photons,
         seed: args.seed,
-        profile: Some(ProfileGrid { dr_mm: args.dr, r_max_mm: args.r_max }),
+        profile: Some(ProfileGrid {
+            dr_mm: args.dr,
+            r_max_mm: args.r_max,
+        }),
         cone_half_angle_deg: None,
     };
     let started = std::time::Instant::now();
@@ -94,7 +109,11 @@ pub fn run(args: &McArgs, _ctx: &Context) -> Result<()> {
     let mut errors = Map::new();
     values.insert("specular".into(), json!(r.specular));
     errors.insert("specular".into(), json!(0.0));
-    for (key, e) in [("diffuse_reflectance", r.diffuse_reflectance), ("transmittance", r.transmittance), ("absorbed", r.absorbed)] {
+    for (key, e) in [
+        ("diffuse_reflectance", r.diffuse_reflectance),
+        ("transmittance", r.transmittance),
+        ("absorbed", r.absorbed),
+    ] {
         values.insert(key.into(), json!(e.value));
         errors.insert(key.into(), json!(e.std_error));
     }
@@ -120,7 +139,11 @@ pub fn run(args: &McArgs, _ctx: &Context) -> Result<()> {
     doc.insert("seed".into(), json!(r.seed));
     doc.insert("seconds".into(), json!(seconds));
     emit(args.json, &Value::Object(doc), || {
-        let thickness = if args.thickness.is_finite() { format!("{} mm", args.thickness) } else { "semi-infinite".into() };
+        let thickness = if args.thickness.is_finite() {
+            format!("{} mm", args.thickness)
+        } else {
+            "semi-infinite".into()
+        };
         let mut s = format!(
             "slab: albedo {}, sigma_t {} 1/mm, thickness {thickness}, eta {} ({} source)\n",
             args.albedo,
@@ -132,13 +155,23 @@ pub fn run(args: &McArgs, _ctx: &Context) -> Result<()> {
             }
         );
         s += &format!("  specular            {:.5}\n", r.specular);
-        for (name, e) in [("diffuse reflectance", r.diffuse_reflectance), ("transmittance", r.transmittance), ("absorbed", r.absorbed)] {
+        for (name, e) in [
+            ("diffuse reflectance", r.diffuse_reflectance),
+            ("transmittance", r.transmittance),
+            ("absorbed", r.absorbed),
+        ] {
             s += &format!("  {name:<19} {:.5} +- {:.5}\n", e.value, e.std_error);
         }
         if let Some(d) = &r.device {
-            s += &format!("  device rho (eq. 6)  {:.5} +- {:.5}\n", d.reflectance.value, d.reflectance.std_error);
+            s += &format!(
+                "  device rho (eq. 6)  {:.5} +- {:.5}\n",
+                d.reflectance.value, d.reflectance.std_error
+            );
         }
-        s += &format!("  {} photons in {seconds:.2} s; profile R_d(r) in 1/mm^2 with --json", r.photons);
+        s += &format!(
+            "  {} photons in {seconds:.2} s; profile R_d(r) in 1/mm^2 with --json",
+            r.photons
+        );
         s
     })
 }

@@ -10,13 +10,20 @@ use clap::{Parser, Subcommand};
 use serde::Serialize;
 
 mod balance;
+mod bench;
+mod pigments;
+mod recipe;
+mod validate;
 mod db;
 mod info;
 mod mc;
+mod measure;
+mod simulate;
 mod plan;
 mod qd;
 mod table;
 mod stock;
+mod tui;
 
 #[derive(Debug, Parser)]
 #[command(name = "tintlab", version, about = "Pigment recipes, dilution plans and guided weighing for translucent silicone", long_about = None)]
@@ -52,6 +59,19 @@ pub enum Command {
     Table(table::TableArgs),
     /// Quantized-diffusion reflectance profile and total (the paper's eq. 1).
     Qd(qd::QdArgs),
+    /// Measurements: show a Measurement file, import a device capture, profile CSV or spectrum.
+    Measure(measure::MeasureArgs),
+    /// Simulators that make realistic inputs (capture: the contact device's capture folder).
+    Simulate(simulate::SimulateArgs),
+    /// Open the terminal app on a freshly seeded demo lab with a simulated balance (never your real lab).
+    Demo(tui::DemoArgs),
+    /// Pigment parameters: fit a pigment set to a measurement database (eq. 13).
+    Pigments(pigments::PigmentsArgs),
+    /// The recipe (mass fractions) that reproduces a measured target (eq. 14; local: eq. 15-17).
+    Recipe(recipe::RecipeArgs),
+    /// At the bench: `run` mixes a plan at the balance, `status` shows its progress; `validate`
+    /// runs the recipe validation benchmark of the paper's section 10.1.
+    Bench(bench::BenchArgs),
 }
 
 /// Options every command shares.
@@ -88,7 +108,7 @@ pub fn main() -> ExitCode {
 
 fn run(cli: Cli, ctx: &Context) -> Result<()> {
     match cli.command {
-        None => info::run(&info::InfoArgs { json: false }, ctx),
+        None => tui::run_lab(ctx),
         Some(Command::Info(args)) => info::run(&args, ctx),
         Some(Command::Balance(args)) => balance::run(&args, ctx),
         Some(Command::Db(args)) => db::run(&args, ctx),
@@ -97,15 +117,28 @@ fn run(cli: Cli, ctx: &Context) -> Result<()> {
         Some(Command::Mc(args)) => mc::run(&args, ctx),
         Some(Command::Table(args)) => table::run(&args, ctx),
         Some(Command::Qd(args)) => qd::run(&args, ctx),
+        Some(Command::Pigments(args)) => pigments::run(&args, ctx),
+        Some(Command::Recipe(args)) => recipe::run(&args, ctx),
+        Some(Command::Bench(args)) => bench::run(args, ctx),
+        Some(Command::Demo(args)) => tui::run_demo(&args, ctx),
+        Some(Command::Measure(args)) => measure::run(&args, ctx),
+        Some(Command::Simulate(args)) => simulate::run(&args, ctx),
     }
 }
 
 /// Print `value` as one JSON document when `json` is set, otherwise the human summary.
 pub fn emit<T: Serialize>(json: bool, value: &T, human: impl FnOnce() -> String) -> Result<()> {
-    if json {
-        println!("{}", serde_json::to_string_pretty(value)?);
-    } else {
-        println!("{}", human());
+    let text = if json { serde_json::to_string_pretty(value)? } else { human() };
+    print_stdout(&text)
+}
+
+/// Write one document to stdout. A reader that closes the pipe early (`| head`) is not an error
+/// worth a panic: `println!` would panic on EPIPE, so write explicitly and stop quietly.
+pub fn print_stdout(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
     }
-    Ok(())
 }

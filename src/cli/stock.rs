@@ -102,7 +102,11 @@ pub struct Operator {
 
 impl Operator {
     fn name(&self) -> String {
-        self.operator.clone().or_else(|| std::env::var("USER").ok()).filter(|s| !s.trim().is_empty()).unwrap_or_else(|| "unknown".into())
+        self.operator
+            .clone()
+            .or_else(|| std::env::var("USER").ok())
+            .filter(|s| !s.trim().is_empty())
+            .unwrap_or_else(|| "unknown".into())
     }
 }
 
@@ -257,7 +261,14 @@ impl From<&Container> for ContainerOut {
             mass_g: c.mass_g,
             composition: c.composition(),
             pigment_fractions: c.pigment_fractions(),
-            parents: c.parents.iter().map(|p| ParentOut { from: p.source.to_string(), taken_g: p.taken_g }).collect(),
+            parents: c
+                .parents
+                .iter()
+                .map(|p| ParentOut {
+                    from: p.source.to_string(),
+                    taken_g: p.taken_g,
+                })
+                .collect(),
             location: c.location.clone(),
             made_by: c.made_by.clone(),
             created: c.created.to_rfc3339(),
@@ -270,7 +281,10 @@ fn percent_list(fr: &BTreeMap<String, f64>) -> String {
     if fr.is_empty() {
         return "-".into();
     }
-    fr.iter().map(|(k, v)| format!("{k} {}", percent(*v))).collect::<Vec<_>>().join(", ")
+    fr.iter()
+        .map(|(k, v)| format!("{k} {}", percent(*v)))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A mass fraction shown as a percentage with enough digits for dilutions (1e-6 = 0.0001 %).
@@ -287,7 +301,9 @@ fn percent(f: f64) -> String {
 
 fn parse_source(s: &str) -> Result<Source> {
     if let Some(rest) = s.strip_prefix("lot:") {
-        let (m, l) = rest.split_once(':').with_context(|| format!("'{s}': a lot source is lot:MATERIAL:LOT"))?;
+        let (m, l) = rest
+            .split_once(':')
+            .with_context(|| format!("'{s}': a lot source is lot:MATERIAL:LOT"))?;
         return Ok(Source::lot(m, l));
     }
     Ok(Source::container(s))
@@ -331,14 +347,24 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
                 .filter(|c| !*open || c.state == ContainerState::Open)
                 .filter(|c| kind.is_none_or(|k| c.kind == k))
                 .collect();
-            let out = ListOut { containers: cs.iter().map(ContainerOut::from).collect() };
+            let out = ListOut {
+                containers: cs.iter().map(ContainerOut::from).collect(),
+            };
             emit(*json, &out, || {
                 if cs.is_empty() {
                     return format!("no containers in {}", ctx.db.display());
                 }
-                let mut s = format!("{:<16} {:<13} {:<9} {:>12}  {:<36} {}\n", "LABEL", "KIND", "STATE", "MASS", "PIGMENTS", "MADE FROM");
+                let mut s = format!(
+                    "{:<16} {:<13} {:<9} {:>12}  {:<36} {}\n",
+                    "LABEL", "KIND", "STATE", "MASS", "PIGMENTS", "MADE FROM"
+                );
                 for c in &cs {
-                    let parents = c.parents.iter().map(|p| format!("{} ({:.4} g)", p.source, p.taken_g)).collect::<Vec<_>>().join(", ");
+                    let parents = c
+                        .parents
+                        .iter()
+                        .map(|p| format!("{} ({:.4} g)", p.source, p.taken_g))
+                        .collect::<Vec<_>>()
+                        .join(", ");
                     s.push_str(&format!(
                         "{:<16} {:<13} {:<9} {:>10.4} g  {:<36} {}\n",
                         c.label,
@@ -346,7 +372,11 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
                         c.state.as_str(),
                         c.mass_g,
                         percent_list(&c.pigment_fractions()),
-                        if parents.is_empty() { "-".into() } else { parents }
+                        if parents.is_empty() {
+                            "-".into()
+                        } else {
+                            parents
+                        }
                     ));
                 }
                 s.push_str(&format!("{} container(s)", cs.len()));
@@ -360,7 +390,14 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
             let out = ShowOut {
                 container: ContainerOut::from(&d.container),
                 ancestry: d.ancestry.clone(),
-                children: d.children.iter().map(|p| ParentOut { from: p.source.to_string(), taken_g: p.taken_g }).collect(),
+                children: d
+                    .children
+                    .iter()
+                    .map(|p| ParentOut {
+                        from: p.source.to_string(),
+                        taken_g: p.taken_g,
+                    })
+                    .collect(),
                 history: d.history.clone(),
                 weighings,
             };
@@ -371,9 +408,17 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
             let mut store = open_existing(&ctx.db)?;
             let before = store.container(label)?.mass_g;
             let c = store.discard(label)?;
-            emit(*json, &ContainerOut::from(&c), || format!("discarded {} ({before:.4} g thrown away)", c.label))
+            emit(*json, &ContainerOut::from(&c), || {
+                format!("discarded {} ({before:.4} g thrown away)", c.label)
+            })
         }
-        StockCommand::Correct { weighing_id, grams, note, who, json } => {
+        StockCommand::Correct {
+            weighing_id,
+            grams,
+            note,
+            who,
+            json,
+        } => {
             let mut store = open_existing(&ctx.db)?;
             let old = store.weighing(*weighing_id)?;
             let r = store.record_correction(&NewCorrection {
@@ -387,7 +432,11 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
             })?;
             print_warnings(&r.warnings);
             let c = store.container(&old.target)?;
-            let out = RecordedOut { weighing_ids: vec![r.weighing_id], container: ContainerOut::from(&c), warnings: r.warnings };
+            let out = RecordedOut {
+                weighing_ids: vec![r.weighing_id],
+                container: ContainerOut::from(&c),
+                warnings: r.warnings,
+            };
             emit(*json, &out, || {
                 format!(
                     "weighing {} corrected from {:.4} g to {grams:.4} g (correction {}); {} now holds {:.4} g",
@@ -402,26 +451,33 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
             let store = open_existing(&ctx.db)?;
             let mut lines = vec![];
             if let Some(p) = lots {
-                let f = std::fs::File::create(p).with_context(|| format!("cannot write {}", p.display()))?;
+                let f = std::fs::File::create(p)
+                    .with_context(|| format!("cannot write {}", p.display()))?;
                 store.export_lots(std::io::BufWriter::new(f))?;
                 lines.push(format!("lots written to {}", p.display()));
             }
             if let Some(p) = containers {
-                let f = std::fs::File::create(p).with_context(|| format!("cannot write {}", p.display()))?;
+                let f = std::fs::File::create(p)
+                    .with_context(|| format!("cannot write {}", p.display()))?;
                 store.export_containers(std::io::BufWriter::new(f))?;
                 lines.push(format!("containers written to {}", p.display()));
             }
             println!("{}", lines.join("\n"));
             Ok(())
         }
-        StockCommand::Import { containers, lots, json } => {
+        StockCommand::Import {
+            containers,
+            lots,
+            json,
+        } => {
             if containers.is_none() && lots.is_none() {
                 bail!("nothing to import: give --lots PATH and/or --containers PATH");
             }
             let mut store = open_existing(&ctx.db)?;
             let mut total = ImportSummary::default();
             if let Some(p) = lots {
-                let f = std::fs::File::open(p).with_context(|| format!("cannot read {}", p.display()))?;
+                let f = std::fs::File::open(p)
+                    .with_context(|| format!("cannot read {}", p.display()))?;
                 let s = store.import_lots(f, &p.display().to_string())?;
                 total.materials_added += s.materials_added;
                 total.lots_added += s.lots_added;
@@ -429,7 +485,8 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
                 total.warnings.extend(s.warnings);
             }
             if let Some(p) = containers {
-                let f = std::fs::File::open(p).with_context(|| format!("cannot read {}", p.display()))?;
+                let f = std::fs::File::open(p)
+                    .with_context(|| format!("cannot read {}", p.display()))?;
                 let s = store.import_containers(f, &p.display().to_string())?;
                 total.containers_added += s.containers_added;
                 total.skipped_unchanged += s.skipped_unchanged;
@@ -453,21 +510,41 @@ fn show_text(d: &ContainerDetail) -> String {
         c.kind,
         c.state,
         c.mass_g,
-        c.location.as_ref().map(|l| format!(", at {l}")).unwrap_or_default(),
-        c.note.as_ref().map(|n| format!(" — {n}")).unwrap_or_default(),
+        c.location
+            .as_ref()
+            .map(|l| format!(", at {l}"))
+            .unwrap_or_default(),
+        c.note
+            .as_ref()
+            .map(|n| format!(" — {n}"))
+            .unwrap_or_default(),
         c.created.format("%Y-%m-%d %H:%M UTC"),
-        c.made_by.as_ref().map(|m| format!(" by {m}")).unwrap_or_default(),
+        c.made_by
+            .as_ref()
+            .map(|m| format!(" by {m}"))
+            .unwrap_or_default(),
     );
     s.push_str("composition (mass fraction):\n");
     for comp in &c.components {
-        s.push_str(&format!("  {:<14} {:>12}  {:.6} g  ({})\n", comp.material, percent(comp.fraction), comp.mass_g, comp.kind));
+        s.push_str(&format!(
+            "  {:<14} {:>12}  {:.6} g  ({})\n",
+            comp.material,
+            percent(comp.fraction),
+            comp.mass_g,
+            comp.kind
+        ));
     }
     s.push_str("lineage:\n");
     if d.ancestry.is_empty() {
         s.push_str("  (registered stock, no recorded parents)\n");
     }
     for a in &d.ancestry {
-        s.push_str(&format!("  {}{} ({:.4} g taken)\n", "  ".repeat(a.depth - 1), a.source, a.taken_g));
+        s.push_str(&format!(
+            "  {}{} ({:.4} g taken)\n",
+            "  ".repeat(a.depth - 1),
+            a.source,
+            a.taken_g
+        ));
     }
     if !d.children.is_empty() {
         s.push_str("used in:\n");
@@ -482,8 +559,13 @@ fn show_text(d: &ContainerDetail) -> String {
             h.created.format("%Y-%m-%d %H:%M:%S"),
             h.delta_g,
             h.kind,
-            h.counterpart.as_ref().map(|c| format!(" {} {c}", if h.delta_g >= 0.0 { "from" } else { "to" })).unwrap_or_default(),
-            h.weighing_id.map(|w| format!(" (weighing {w})")).unwrap_or_default(),
+            h.counterpart
+                .as_ref()
+                .map(|c| format!(" {} {c}", if h.delta_g >= 0.0 { "from" } else { "to" }))
+                .unwrap_or_default(),
+            h.weighing_id
+                .map(|w| format!(" (weighing {w})"))
+                .unwrap_or_default(),
         ));
     }
     s.trim_end().to_string()
@@ -492,7 +574,14 @@ fn show_text(d: &ContainerDetail) -> String {
 fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
     let mut store = open_existing(&ctx.db)?;
     match what {
-        AddCommand::Material { name, kind, supplier, colour_ref, mix_ratio, json } => {
+        AddCommand::Material {
+            name,
+            kind,
+            supplier,
+            colour_ref,
+            mix_ratio,
+            json,
+        } => {
             let m = store.add_material(&NewMaterial {
                 name: name.clone(),
                 kind: kind.parse()?,
@@ -505,18 +594,41 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
                     "added material {} ({}){}",
                     m.name,
                     m.kind,
-                    m.mix_ratio_a_per_b.map(|r| format!(", mix ratio {r}:1 part A : part B by mass")).unwrap_or_default()
+                    m.mix_ratio_a_per_b
+                        .map(|r| format!(", mix ratio {r}:1 part A : part B by mass"))
+                        .unwrap_or_default()
                 )
             })
         }
-        AddCommand::Lot { material, lot_number, received, expiry, into, grams, who, json } => {
+        AddCommand::Lot {
+            material,
+            lot_number,
+            received,
+            expiry,
+            into,
+            grams,
+            who,
+            json,
+        } => {
             let received = received.unwrap_or_else(|| chrono::Local::now().date_naive());
-            let new_lot = NewLot { material: material.clone(), lot_number: lot_number.clone(), received, expiry: *expiry };
+            let new_lot = NewLot {
+                material: material.clone(),
+                lot_number: lot_number.clone(),
+                received,
+                expiry: *expiry,
+            };
             // Lot and filling in one transaction would need a combined API; check the fill first
             // so that a bad mass is refused before the lot is stored.
             if let Some(g) = grams {
                 if !g.is_finite() || *g <= 0.0 {
                     bail!("--grams is {g}; it must be a finite number of grams > 0");
+                }
+            }
+            if let Some(label) = into {
+                if let Ok(c) = store.container(label) {
+                    if c.kind != ContainerKind::BaseStock || c.state != ContainerState::Open {
+                        bail!("'{label}' is a {} container ({}); fill an open base_stock container or a new label", c.kind, c.state);
+                    }
                 }
             }
             let (lot, mut warnings) = store.add_lot(&new_lot)?;
@@ -529,7 +641,11 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
                     who.name(),
                 ))?;
                 // The expiry warning was already given for the lot itself.
-                warnings.extend(r.warnings.into_iter().filter(|w| !warnings_contains_expiry(w)));
+                warnings.extend(
+                    r.warnings
+                        .into_iter()
+                        .filter(|w| !warnings_contains_expiry(w)),
+                );
                 filled = Some(store.container(label)?);
             }
             print_warnings(&warnings);
@@ -539,14 +655,20 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
                 container: Option<ContainerOut>,
                 warnings: Vec<String>,
             }
-            let out = Out { lot: lot.clone(), container: filled.as_ref().map(ContainerOut::from), warnings };
+            let out = Out {
+                lot: lot.clone(),
+                container: filled.as_ref().map(ContainerOut::from),
+                warnings,
+            };
             emit(*json, &out, || {
                 let mut s = format!(
                     "received lot {} of {} on {}{}",
                     lot.lot_number,
                     lot.material,
                     lot.received,
-                    lot.expiry.map(|e| format!(", expires {e}")).unwrap_or_default()
+                    lot.expiry
+                        .map(|e| format!(", expires {e}"))
+                        .unwrap_or_default()
                 );
                 if let Some(c) = &filled {
                     s.push_str(&format!("\n{} now holds {:.4} g", c.label, c.mass_g));
@@ -554,8 +676,19 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
                 s
             })
         }
-        AddCommand::MasterBatch { label, pigment, pigment_g, base, base_g, location, who, json } => {
-            let (material, lot) = pigment.split_once(':').with_context(|| format!("--pigment '{pigment}': give MATERIAL:LOT"))?;
+        AddCommand::MasterBatch {
+            label,
+            pigment,
+            pigment_g,
+            base,
+            base_g,
+            location,
+            who,
+            json,
+        } => {
+            let (material, lot) = pigment
+                .split_once(':')
+                .with_context(|| format!("--pigment '{pigment}': give MATERIAL:LOT"))?;
             let mut target = Target::new_or_existing(label, ContainerKind::MasterBatch);
             if let Some(spec) = target.create.as_mut() {
                 spec.location = location.clone();
@@ -566,15 +699,39 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
             let op = who.name();
             let rs = store.record_weighings(&[
                 NewWeighing::simple(Source::lot(material, lot), target, *pigment_g, op.clone()),
-                NewWeighing::simple(Source::container(base), Target::existing(label), *base_g, op),
+                NewWeighing::simple(
+                    Source::container(base),
+                    Target::existing(label),
+                    *base_g,
+                    op,
+                ),
             ])?;
             let warnings: Vec<String> = rs.iter().flat_map(|r| r.warnings.clone()).collect();
             print_warnings(&warnings);
             let c = store.container(label)?;
-            let out = RecordedOut { weighing_ids: rs.iter().map(|r| r.weighing_id).collect(), container: ContainerOut::from(&c), warnings };
-            emit(*json, &out, || format!("made master batch {}: {:.4} g, {}", c.label, c.mass_g, percent_list(&c.pigment_fractions())))
+            let out = RecordedOut {
+                weighing_ids: rs.iter().map(|r| r.weighing_id).collect(),
+                container: ContainerOut::from(&c),
+                warnings,
+            };
+            emit(*json, &out, || {
+                format!(
+                    "made master batch {}: {:.4} g, {}",
+                    c.label,
+                    c.mass_g,
+                    percent_list(&c.pigment_fractions())
+                )
+            })
         }
-        AddCommand::Weighing { from, into, grams, kind, seen_g, who, json } => {
+        AddCommand::Weighing {
+            from,
+            into,
+            grams,
+            kind,
+            seen_g,
+            who,
+            json,
+        } => {
             let mut source = parse_source(from)?;
             if let (Source::Container { seen_mass_g, .. }, Some(g)) = (&mut source, seen_g) {
                 *seen_mass_g = Some(*g);
@@ -583,10 +740,15 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
                 Some(k) => Target::new_or_existing(into, k.parse()?),
                 None => Target::existing(into),
             };
-            let r = store.record_weighing(&NewWeighing::simple(source, target, *grams, who.name()))?;
+            let r =
+                store.record_weighing(&NewWeighing::simple(source, target, *grams, who.name()))?;
             print_warnings(&r.warnings);
             let c = store.container(into)?;
-            let out = RecordedOut { weighing_ids: vec![r.weighing_id], container: ContainerOut::from(&c), warnings: r.warnings };
+            let out = RecordedOut {
+                weighing_ids: vec![r.weighing_id],
+                container: ContainerOut::from(&c),
+                warnings: r.warnings,
+            };
             emit(*json, &out, || {
                 format!(
                     "weighing {}: {grams:.4} g from {from} into {}{}; it now holds {:.4} g ({})",
@@ -598,16 +760,41 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
                 )
             })
         }
-        AddCommand::Container { label, kind, mass_g, composition, remainder, location, who, json } => {
-            let fractions = tintlab_store::csv_io::parse_composition(composition).map_err(|e| anyhow::anyhow!("--composition: {e}"))?;
-            let spec = NewContainer { kind: kind.parse()?, location: location.clone(), made_by: Some(who.name()), note: None };
+        AddCommand::Container {
+            label,
+            kind,
+            mass_g,
+            composition,
+            remainder,
+            location,
+            who,
+            json,
+        } => {
+            let fractions = tintlab_store::csv_io::parse_composition(composition)
+                .map_err(|e| anyhow::anyhow!("--composition: {e}"))?;
+            let spec = NewContainer {
+                kind: kind.parse()?,
+                location: location.clone(),
+                made_by: Some(who.name()),
+                note: None,
+            };
             let c = store.add_container(
                 label,
                 &spec,
-                Some(&OpeningContents { mass_g: *mass_g, fractions, remainder: remainder.clone() }),
+                Some(&OpeningContents {
+                    mass_g: *mass_g,
+                    fractions,
+                    remainder: remainder.clone(),
+                }),
             )?;
             emit(*json, &ContainerOut::from(&c), || {
-                format!("registered {} ({}): {:.4} g, {}", c.label, c.kind, c.mass_g, percent_list(&c.composition()))
+                format!(
+                    "registered {} ({}): {:.4} g, {}",
+                    c.label,
+                    c.kind,
+                    c.mass_g,
+                    percent_list(&c.composition())
+                )
             })
         }
     }

@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context as _, Result};
 use clap::{Args, Subcommand};
 use serde_json::json;
-use tintlab_optics::reflectance_table::{self, BuildSpec, Convention, ReflectanceTables, SHIPPED_FILE_NAME};
+use tintlab_optics::reflectance_table::{
+    self, BuildSpec, Convention, ReflectanceTables, SHIPPED_FILE_NAME,
+};
 
 use super::mc::parse_thickness;
 use super::{emit, Context};
@@ -49,6 +51,9 @@ pub struct BuildArgs {
     /// Optical-thickness nodes, the semi-infinite one included (uniform in ln tau).
     #[arg(long = "tau-nodes", default_value_t = BuildSpec::default().n_tau)]
     pub tau_nodes: usize,
+    /// Largest albedo node (the nodes are uniform in sqrt(1 - albedo) from 0 up to it).
+    #[arg(long = "albedo-max", default_value_t = BuildSpec::default().albedo_max)]
+    pub albedo_max: f64,
     /// Target standard error of each entry relative to its value.
     #[arg(long = "target-se", default_value_t = BuildSpec::default().target_relative_se)]
     pub target_se: f64,
@@ -113,15 +118,25 @@ fn parse_convention(text: &str) -> Result<Convention, String> {
 }
 
 fn default_table_path() -> PathBuf {
-    crate::paths::shipped_data_dir().join("tables").join(SHIPPED_FILE_NAME)
+    crate::paths::shipped_data_dir()
+        .join("tables")
+        .join(SHIPPED_FILE_NAME)
 }
 
-fn load(file: &TableFileArg) -> Result<ReflectanceTables> {
-    let path = file.table.clone().unwrap_or_else(default_table_path);
-    if file.table.is_none() && !path.exists() {
-        anyhow::bail!("no reflectance tables at {}: run `tintlab table build` (or pass --table FILE)", path.display());
+/// `--table FILE`, else the data directory's tables (TINTLAB_DATA, rebuilt by `table build`),
+/// else the copy compiled into the binary.
+fn load(file: &TableFileArg) -> Result<std::borrow::Cow<'static, ReflectanceTables>> {
+    use std::borrow::Cow;
+    if let Some(path) = &file.table {
+        return Ok(Cow::Owned(ReflectanceTables::load(path)?));
     }
-    Ok(ReflectanceTables::load(&path)?)
+    let path = default_table_path();
+    if path.exists() {
+        return Ok(Cow::Owned(ReflectanceTables::load(&path)?));
+    }
+    Ok(Cow::Borrowed(
+        reflectance_table::shipped().context("the reflectance tables compiled into tintlab")?,
+    ))
 }
 
 fn tau_text(tau: f64) -> String {
@@ -166,22 +181,36 @@ pub fn run(args: &TableArgs, _ctx: &Context) -> Result<()> {
 fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(total as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} (eta {eta})")
-            .expect("valid template"),
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} (eta {eta})",
+        )
+        .expect("valid template"),
     );
     bar.set_message(what.to_string());
     bar
 }
 
 fn build(a: &BuildArgs) -> Result<()> {
-    let spec = BuildSpec { seed: a.seed, n_albedo: a.albedo_nodes, n_tau: a.tau_nodes, target_relative_se: a.target_se, ..BuildSpec::default() };
-    let out_dir = a.out.clone().unwrap_or_else(|| crate::paths::shipped_data_dir().join("tables"));
-    std::fs::create_dir_all(&out_dir).with_context(|| format!("cannot create {}", out_dir.display()))?;
+    let spec = BuildSpec {
+        seed: a.seed,
+        n_albedo: a.albedo_nodes,
+        n_tau: a.tau_nodes,
+        albedo_max: a.albedo_max,
+        target_relative_se: a.target_se,
+        ..BuildSpec::default()
+    };
+    let out_dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| crate::paths::shipped_data_dir().join("tables"));
+    std::fs::create_dir_all(&out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))?;
     let out = out_dir.join(SHIPPED_FILE_NAME);
     let grid = spec.grid()?;
     let bar = progress_bar(2 * grid.n_albedo * grid.n_tau, "simulating table cells");
     let created = Some(chrono::Utc::now().to_rfc3339());
-    let tables = reflectance_table::build(&spec, created, &|done, _| bar.set_position(done as u64))?;
+    let tables =
+        reflectance_table::build(&spec, created, &|done, _| bar.set_position(done as u64))?;
     bar.finish_and_clear();
     write_atomically(&out, &tables.to_json())?;
     tracing::info!(file = %out.display(), seconds = tables.build.seconds, "table build done");
@@ -214,22 +243,32 @@ fn write_atomically(path: &Path, text: &str) -> Result<()> {
 fn check(a: &CheckArgs) -> Result<()> {
     let tables = load(&a.file)?;
     let bar = progress_bar(a.samples, "re-simulating entries");
-    let report = reflectance_table::check(&tables, a.samples, a.seed, &|done, _| bar.set_position(done as u64))?;
+    let report = reflectance_table::check(&tables, a.samples, a.seed, &|done, _| {
+        bar.set_position(done as u64)
+    })?;
     bar.finish_and_clear();
     emit(a.json, &report, || {
-        let mut s = String::from("convention          albedo     tau        stored     simulated  deviation (SE)\n");
+        let mut s = String::from(
+            "convention          albedo     tau        stored     simulated  deviation (SE)\n",
+        );
         for x in &report.samples {
             s += &format!(
                 "{:<19} {:<10.6} {:<10} {:<10.5} {:<10.5} {:+.2}\n",
                 x.convention.as_str(),
                 x.albedo,
-                x.optical_thickness.map(|t| format!("{t:.4}")).unwrap_or("inf".into()),
+                x.optical_thickness
+                    .map(|t| format!("{t:.4}"))
+                    .unwrap_or("inf".into()),
                 x.stored,
                 x.simulated,
                 x.deviation_se
             );
         }
-        s += &format!("largest deviation: {:.2} standard errors over {} entries", report.max_abs_deviation_se, report.samples.len());
+        s += &format!(
+            "largest deviation: {:.2} standard errors over {} entries",
+            report.max_abs_deviation_se,
+            report.samples.len()
+        );
         s
     })
 }

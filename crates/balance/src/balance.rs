@@ -100,7 +100,10 @@ pub struct SerialBalance {
 
 impl std::fmt::Debug for SerialBalance {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SerialBalance").field("path", &self.path).field("config", &self.config).finish()
+        f.debug_struct("SerialBalance")
+            .field("path", &self.path)
+            .field("config", &self.config)
+            .finish()
     }
 }
 
@@ -119,8 +122,11 @@ impl SerialBalance {
             reconnects: 0,
             skipped: 0,
         };
-        let p = port::open(path, &config.settings)
-            .map_err(|reason| BalanceError::Open { port: path.into(), settings: config.settings, reason })?;
+        let p = port::open(path, &config.settings).map_err(|reason| BalanceError::Open {
+            port: path.into(),
+            settings: config.settings,
+            reason,
+        })?;
         b.attach(p)?;
         Ok(b)
     }
@@ -206,7 +212,10 @@ impl SerialBalance {
                 }
             }
             if Instant::now() >= end {
-                return Err(BalanceError::Disconnected { port: self.path.clone(), reason: format!("reopen failed: {last_err}") });
+                return Err(BalanceError::Disconnected {
+                    port: self.path.clone(),
+                    reason: format!("reopen failed: {last_err}"),
+                });
             }
             std::thread::sleep(Duration::from_millis(50));
         }
@@ -218,7 +227,10 @@ impl SerialBalance {
         self.judge.reset();
         self.lines.reset(false);
         self.pending.clear();
-        BalanceError::Disconnected { port: self.path.clone(), reason }
+        BalanceError::Disconnected {
+            port: self.path.clone(),
+            reason,
+        }
     }
 
     fn write(&mut self, bytes: &[u8]) -> Result<(), BalanceError> {
@@ -235,7 +247,9 @@ impl SerialBalance {
         match p.read(buf) {
             Ok(0) => Err(self.disconnected("the port closed (hang-up)".into())),
             Ok(n) => Ok(n),
-            Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::Interrupted => Ok(0),
+            Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::Interrupted => {
+                Ok(0)
+            }
             Err(e) => Err(self.disconnected(e.to_string())),
         }
     }
@@ -248,7 +262,12 @@ impl SerialBalance {
         let mut buf = [0u8; 512];
         let mut got = Vec::new();
         loop {
-            let avail = self.port.as_ref().expect("connected").bytes_to_read().unwrap_or(0);
+            let avail = self
+                .port
+                .as_ref()
+                .expect("connected")
+                .bytes_to_read()
+                .unwrap_or(0);
             if avail == 0 {
                 break;
             }
@@ -285,22 +304,37 @@ impl SerialBalance {
 
     /// Send `cmd` and return the matching reply frame with its raw text (`None` for commands
     /// the protocol carries out silently and that drew no error within the ack window).
-    fn transact(&mut self, cmd: Command, wait: Duration) -> Result<Option<(Frame, String)>, BalanceError> {
+    fn transact(
+        &mut self,
+        cmd: Command,
+        wait: Duration,
+    ) -> Result<Option<(Frame, String)>, BalanceError> {
         let proto = self.config.protocol;
         let bytes = proto
             .command_bytes(cmd)
-            .ok_or_else(|| BalanceError::Unsupported { protocol: proto, command: cmd.to_string() })?;
+            .ok_or_else(|| BalanceError::Unsupported {
+                protocol: proto,
+                command: cmd.to_string(),
+            })?;
         self.ensure_connected()?;
         self.discard_stale()?;
         self.write(bytes)?;
         let silent = !proto.replies_to(cmd);
-        let deadline = Instant::now() + if silent { self.config.timeouts.ack_window } else { wait };
+        let deadline = Instant::now()
+            + if silent {
+                self.config.timeouts.ack_window
+            } else {
+                wait
+            };
         let mut skipped = 0usize;
         while let Some(line) = self.next_line(deadline)? {
             let raw_bytes = match line {
                 Line::Complete(l) => l,
                 Line::Overlong(l) => {
-                    return Err(BalanceError::Unparseable { raw: raw_text(&l), reason: "line too long".into() });
+                    return Err(BalanceError::Unparseable {
+                        raw: raw_text(&l),
+                        reason: "line too long".into(),
+                    });
                 }
             };
             let raw = raw_text(&raw_bytes);
@@ -308,17 +342,34 @@ impl SerialBalance {
                 Ok(f) => f,
                 Err(e) => {
                     if let Some(text) = identity_text(proto, cmd, &raw_bytes) {
-                        let field = if cmd == Command::IdentifySerial { IdentityField::Serial } else { IdentityField::Model };
-                        return Ok(Some((Frame::Identity { echo: None, field, text }, raw)));
+                        let field = if cmd == Command::IdentifySerial {
+                            IdentityField::Serial
+                        } else {
+                            IdentityField::Model
+                        };
+                        return Ok(Some((
+                            Frame::Identity {
+                                echo: None,
+                                field,
+                                text,
+                            },
+                            raw,
+                        )));
                     }
                     if raw_bytes.is_empty() {
                         continue;
                     }
-                    return Err(BalanceError::Unparseable { raw, reason: e.reason });
+                    return Err(BalanceError::Unparseable {
+                        raw,
+                        reason: e.reason,
+                    });
                 }
             };
             if silent {
-                if matches!(frame, Frame::ErrorReply { .. } | Frame::Refused { .. } | Frame::Done { .. }) {
+                if matches!(
+                    frame,
+                    Frame::ErrorReply { .. } | Frame::Refused { .. } | Frame::Done { .. }
+                ) {
                     return Ok(Some((frame, raw)));
                 }
             } else if proto.reply_matches(cmd, &frame) {
@@ -343,7 +394,12 @@ impl SerialBalance {
         })
     }
 
-    fn to_reading(&mut self, cmd: Command, frame: Frame, raw: String) -> Result<Reading, BalanceError> {
+    fn reading_from(
+        &mut self,
+        cmd: Command,
+        frame: Frame,
+        raw: String,
+    ) -> Result<Reading, BalanceError> {
         let proto = self.config.protocol;
         let w = match frame {
             Frame::Weight { weight, .. } => weight,
@@ -359,7 +415,10 @@ impl SerialBalance {
             other => {
                 self.judge.reset();
                 self.seen_grams = false;
-                return Err(BalanceError::NotGrams { unit: other.to_string(), raw });
+                return Err(BalanceError::NotGrams {
+                    unit: other.to_string(),
+                    raw,
+                });
             }
         }
         let stable = self.judge.push(Instant::now(), w.value);
@@ -375,7 +434,11 @@ impl SerialBalance {
     }
 
     fn simple_command(&mut self, cmd: Command) -> Result<(), BalanceError> {
-        let wait = if self.config.protocol == ProtocolKind::MtSics { self.config.settle_timeout } else { self.config.timeouts.reply };
+        let wait = if self.config.protocol == ProtocolKind::MtSics {
+            self.config.settle_timeout
+        } else {
+            self.config.timeouts.reply
+        };
         let r = self.transact(cmd, wait)?;
         self.judge.reset();
         match r {
@@ -383,7 +446,10 @@ impl SerialBalance {
             Some((Frame::Done { .. }, _)) => Ok(()),
             Some((Frame::Weight { weight, .. }, raw)) => match weight.unit.as_str() {
                 "g" | "" => Ok(()),
-                unit => Err(BalanceError::NotGrams { unit: unit.into(), raw }),
+                unit => Err(BalanceError::NotGrams {
+                    unit: unit.into(),
+                    raw,
+                }),
             },
             Some((other, raw)) => Err(frame_error(cmd, other, raw)),
         }
@@ -393,7 +459,9 @@ impl SerialBalance {
 /// For protocols whose identification replies are plain text (SBI), a printable line answering
 /// an identify command is that text.
 fn identity_text(proto: ProtocolKind, cmd: Command, line: &[u8]) -> Option<String> {
-    if proto != ProtocolKind::Sbi || !matches!(cmd, Command::IdentifyModel | Command::IdentifySerial) {
+    if proto != ProtocolKind::Sbi
+        || !matches!(cmd, Command::IdentifyModel | Command::IdentifySerial)
+    {
         return None;
     }
     let t = std::str::from_utf8(line).ok()?.trim();
@@ -404,9 +472,21 @@ fn frame_error(cmd: Command, frame: Frame, raw: String) -> BalanceError {
     match frame {
         Frame::Overload { .. } => BalanceError::Overload { raw },
         Frame::Underload { .. } => BalanceError::Underload { raw },
-        Frame::ErrorReply { code, meaning } => BalanceError::ErrorReply { command: cmd.to_string(), code, meaning, raw },
-        Frame::Refused { reason, .. } => BalanceError::Refused { command: cmd.to_string(), reason, raw },
-        other => BalanceError::Unparseable { raw, reason: format!("{other:?} does not answer {cmd}") },
+        Frame::ErrorReply { code, meaning } => BalanceError::ErrorReply {
+            command: cmd.to_string(),
+            code,
+            meaning,
+            raw,
+        },
+        Frame::Refused { reason, .. } => BalanceError::Refused {
+            command: cmd.to_string(),
+            reason,
+            raw,
+        },
+        other => BalanceError::Unparseable {
+            raw,
+            reason: format!("{other:?} does not answer {cmd}"),
+        },
     }
 }
 
@@ -416,8 +496,10 @@ impl Balance for SerialBalance {
     }
 
     fn read_now(&mut self) -> Result<Reading, BalanceError> {
-        let (frame, raw) = self.transact(Command::ReadNow, self.config.timeouts.reply)?.expect("read commands reply");
-        self.to_reading(Command::ReadNow, frame, raw)
+        let (frame, raw) = self
+            .transact(Command::ReadNow, self.config.timeouts.reply)?
+            .expect("read commands reply");
+        self.reading_from(Command::ReadNow, frame, raw)
     }
 
     fn read_stable(&mut self, timeout: Duration) -> Result<Reading, BalanceError> {
@@ -432,7 +514,10 @@ impl Balance for SerialBalance {
                 Err(e) => return Err(e),
             }
             if start.elapsed() >= timeout {
-                return Err(BalanceError::NotStable { waited: start.elapsed(), last: last.map(Box::new) });
+                return Err(BalanceError::NotStable {
+                    waited: start.elapsed(),
+                    last: last.map(Box::new),
+                });
             }
             let spent = poll_start.elapsed();
             if spent < self.config.timeouts.poll_interval {
@@ -451,7 +536,12 @@ impl Balance for SerialBalance {
 
     fn identify(&mut self) -> Result<Identity, BalanceError> {
         let proto = self.config.protocol;
-        let mut id = Identity { protocol: proto, model: None, serial: None, raw: Vec::new() };
+        let mut id = Identity {
+            protocol: proto,
+            model: None,
+            serial: None,
+            raw: Vec::new(),
+        };
         let reply = self.config.timeouts.reply;
         for cmd in [Command::IdentifyModel, Command::IdentifySerial] {
             if proto.command_bytes(cmd).is_none() {
@@ -461,21 +551,27 @@ impl Balance for SerialBalance {
                 Ok(Some((Frame::Identity { text, field, .. }, raw))) => {
                     id.raw.push(raw);
                     match (cmd, field) {
-                        (_, IdentityField::Serial) | (Command::IdentifySerial, _) => id.serial = Some(text),
+                        (_, IdentityField::Serial) | (Command::IdentifySerial, _) => {
+                            id.serial = Some(text)
+                        }
                         _ => id.model = Some(text),
                     }
                 }
                 Ok(Some((_, raw))) => id.raw.push(raw),
                 Ok(None) => {}
                 // An error reply to the serial-number query still identifies the protocol.
-                Err(BalanceError::ErrorReply { raw, .. }) if cmd == Command::IdentifySerial => id.raw.push(raw),
+                Err(BalanceError::ErrorReply { raw, .. }) if cmd == Command::IdentifySerial => {
+                    id.raw.push(raw)
+                }
                 Err(BalanceError::Timeout { .. }) if cmd == Command::IdentifySerial => {}
                 Err(e) => return Err(e),
             }
         }
         if id.raw.is_empty() {
             // No identification command (Ohaus): a reading proves the balance answers.
-            let (_, raw) = self.transact(Command::ReadNow, reply)?.expect("read commands reply");
+            let (_, raw) = self
+                .transact(Command::ReadNow, reply)?
+                .expect("read commands reply");
             id.raw.push(raw);
         }
         Ok(id)

@@ -46,9 +46,22 @@ pub struct Detection {
 }
 
 /// The (protocol, settings) pairs to try, in order: every brand's default first.
-pub fn plan(protocols: &[ProtocolKind], overrides: &SettingsOverride) -> Vec<(ProtocolKind, SerialSettings)> {
-    let lists: Vec<(ProtocolKind, Vec<SerialSettings>)> =
-        protocols.iter().map(|p| (*p, p.probe_settings().into_iter().map(|s| overrides.apply(s)).collect())).collect();
+pub fn plan(
+    protocols: &[ProtocolKind],
+    overrides: &SettingsOverride,
+) -> Vec<(ProtocolKind, SerialSettings)> {
+    let lists: Vec<(ProtocolKind, Vec<SerialSettings>)> = protocols
+        .iter()
+        .map(|p| {
+            (
+                *p,
+                p.probe_settings()
+                    .into_iter()
+                    .map(|s| overrides.apply(s))
+                    .collect(),
+            )
+        })
+        .collect();
     let mut out: Vec<(ProtocolKind, SerialSettings)> = Vec::new();
     let rounds = lists.iter().map(|(_, l)| l.len()).max().unwrap_or(0);
     for round in 0..rounds {
@@ -73,15 +86,37 @@ pub fn detect(
     let mut tried = Vec::new();
     for (protocol, settings) in plan(protocols, overrides) {
         match probe_once(path, protocol, &settings, wait) {
-            Ok(reply) => return Ok(Detection { protocol, settings, reply, tried }),
-            Err(ProbeFail::Open(reason)) if tried.is_empty() => {
-                return Err(BalanceError::Open { port: path.into(), settings, reason });
+            Ok(reply) => {
+                return Ok(Detection {
+                    protocol,
+                    settings,
+                    reply,
+                    tried,
+                })
             }
-            Err(ProbeFail::Open(reason)) => tried.push(ProbeAttempt { protocol, settings, outcome: format!("could not open: {reason}") }),
-            Err(ProbeFail::Answer(outcome)) => tried.push(ProbeAttempt { protocol, settings, outcome }),
+            Err(ProbeFail::Open(reason)) if tried.is_empty() => {
+                return Err(BalanceError::Open {
+                    port: path.into(),
+                    settings,
+                    reason,
+                });
+            }
+            Err(ProbeFail::Open(reason)) => tried.push(ProbeAttempt {
+                protocol,
+                settings,
+                outcome: format!("could not open: {reason}"),
+            }),
+            Err(ProbeFail::Answer(outcome)) => tried.push(ProbeAttempt {
+                protocol,
+                settings,
+                outcome,
+            }),
         }
     }
-    Err(BalanceError::NoAnswer { port: path.into(), tried })
+    Err(BalanceError::NoAnswer {
+        port: path.into(),
+        tried,
+    })
 }
 
 enum ProbeFail {
@@ -89,20 +124,31 @@ enum ProbeFail {
     Answer(String),
 }
 
-fn probe_once(path: &str, protocol: ProtocolKind, settings: &SerialSettings, wait: Duration) -> Result<String, ProbeFail> {
+fn probe_once(
+    path: &str,
+    protocol: ProtocolKind,
+    settings: &SerialSettings,
+    wait: Duration,
+) -> Result<String, ProbeFail> {
     let mut p = port::open(path, settings).map_err(ProbeFail::Open)?;
     let _ = p.clear(serialport::ClearBuffer::All);
     let cmd = protocol.probe_command();
     let bytes = protocol.command_bytes(cmd).expect("probe commands exist");
     p.set_timeout(Duration::from_millis(200)).ok();
-    p.write_all(bytes).and_then(|_| p.flush()).map_err(|e| ProbeFail::Answer(format!("write failed: {e}")))?;
+    p.write_all(bytes)
+        .and_then(|_| p.flush())
+        .map_err(|e| ProbeFail::Answer(format!("write failed: {e}")))?;
     let end = Instant::now() + wait;
     let mut lines = LineReader::new(true);
     let mut got = Vec::new();
     let mut notes: Vec<String> = Vec::new();
     let mut buf = [0u8; 256];
     while Instant::now() < end {
-        p.set_timeout(end.saturating_duration_since(Instant::now()).max(Duration::from_millis(1))).ok();
+        p.set_timeout(
+            end.saturating_duration_since(Instant::now())
+                .max(Duration::from_millis(1)),
+        )
+        .ok();
         let n = match p.read(&mut buf) {
             Ok(0) => return Err(ProbeFail::Answer("the port hung up".into())),
             Ok(n) => n,
@@ -120,7 +166,9 @@ fn probe_once(path: &str, protocol: ProtocolKind, settings: &SerialSettings, wai
             }
             let raw = raw_text(&l);
             match protocol.parse_line(&l) {
-                Ok(Frame::ErrorReply { .. }) => notes.push(format!("error reply {raw:?} (something answers, not {protocol})")),
+                Ok(Frame::ErrorReply { .. }) => notes.push(format!(
+                    "error reply {raw:?} (something answers, not {protocol})"
+                )),
                 Ok(f) if protocol.reply_matches(cmd, &f) => return Ok(raw),
                 Ok(_) => notes.push(format!("unsolicited {raw:?}")),
                 Err(_) => notes.push(format!("{raw:?}, not a {protocol} reply")),
@@ -128,7 +176,10 @@ fn probe_once(path: &str, protocol: ProtocolKind, settings: &SerialSettings, wai
         }
     }
     if notes.is_empty() {
-        Err(ProbeFail::Answer(format!("no reply within {} ms", wait.as_millis())))
+        Err(ProbeFail::Answer(format!(
+            "no reply within {} ms",
+            wait.as_millis()
+        )))
     } else {
         Err(ProbeFail::Answer(notes.join(", ")))
     }

@@ -18,23 +18,51 @@ pub enum BalanceError {
     #[error("the balance sent a value without a unit before any gram reading: wait for it to settle, or check its print settings (raw {raw:?})")]
     UnitUnknown { raw: String },
     #[error("the balance answered {command} with the error {code}: {meaning} (raw {raw:?})")]
-    ErrorReply { command: String, code: String, meaning: String, raw: String },
+    ErrorReply {
+        command: String,
+        code: String,
+        meaning: String,
+        raw: String,
+    },
     #[error("the balance could not carry out {command}: {reason} (raw {raw:?})")]
-    Refused { command: String, reason: String, raw: String },
+    Refused {
+        command: String,
+        reason: String,
+        raw: String,
+    },
     #[error("unreadable line from the balance, not used as a weight ({reason}): {raw:?}")]
     Unparseable { raw: String, reason: String },
     #[error("no reply to {command} within {} ms on {port} ({protocol}, {settings}): check that the balance is on, in host/computer mode, set to {settings}, and that the cable is connected", waited.as_millis())]
-    Timeout { command: String, waited: Duration, port: String, protocol: ProtocolKind, settings: SerialSettings },
+    Timeout {
+        command: String,
+        waited: Duration,
+        port: String,
+        protocol: ProtocolKind,
+        settings: SerialSettings,
+    },
     #[error("no stable reading within {} s{}: the load keeps moving (draught, vibration, a pour in progress); {}", waited.as_secs_f64(), last_text(last), "wait and try again, or widen the stability spread")]
-    NotStable { waited: Duration, last: Option<Box<Reading>> },
+    NotStable {
+        waited: Duration,
+        last: Option<Box<Reading>>,
+    },
     #[error("the balance on {port} is disconnected ({reason}): check the cable; tintlab reopens the port on the next request")]
     Disconnected { port: String, reason: String },
     #[error("cannot open {port} ({settings}): {reason}")]
-    Open { port: String, settings: SerialSettings, reason: String },
+    Open {
+        port: String,
+        settings: SerialSettings,
+        reason: String,
+    },
     #[error("{protocol} has no {command} command")]
-    Unsupported { protocol: ProtocolKind, command: String },
+    Unsupported {
+        protocol: ProtocolKind,
+        command: String,
+    },
     #[error("no balance answered on {port}. Tried: {}. Check that the balance is on and in host (computer) mode, that its baud rate and frame match one of these (or pass --baud and --protocol), and that the cable is a straight (not null-modem) cable for this balance", tried.iter().map(|a| a.to_string()).collect::<Vec<_>>().join("; "))]
-    NoAnswer { port: String, tried: Vec<ProbeAttempt> },
+    NoAnswer {
+        port: String,
+        tried: Vec<ProbeAttempt>,
+    },
 }
 
 fn last_text(last: &Option<Box<Reading>>) -> String {
@@ -47,7 +75,12 @@ fn last_text(last: &Option<Box<Reading>>) -> String {
 impl BalanceError {
     /// Errors after which a poll for a stable reading may simply try again.
     pub fn is_transient(&self) -> bool {
-        matches!(self, BalanceError::Unparseable { .. } | BalanceError::UnitUnknown { .. } | BalanceError::Refused { .. })
+        matches!(
+            self,
+            BalanceError::Unparseable { .. }
+                | BalanceError::UnitUnknown { .. }
+                | BalanceError::Refused { .. }
+        )
     }
 }
 
@@ -61,6 +94,10 @@ pub struct ProbeAttempt {
 
 impl std::fmt::Display for ProbeAttempt {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} at {}: {}", self.protocol, self.settings, self.outcome)
+        write!(
+            f,
+            "{} at {}: {}",
+            self.protocol, self.settings, self.outcome
+        )
     }
 }

@@ -25,5 +25,7 @@ pub use error::{BalanceError, ProbeAttempt};
 pub use protocol::{Command, Frame, FrameError, ProtocolKind, WeightFrame};
 pub use reading::{Identity, Reading};
 pub use settings::{SerialSettings, Timeouts};
-pub use sim::{parse_script, parse_script_file, Fault, ScriptStep, SimConfig, SimHandle, SimulatedBalance};
+pub use sim::{
+    parse_script, parse_script_file, Fault, ScriptStep, SimConfig, SimHandle, SimulatedBalance,
+};
 pub use stability::{StabilityConfig, StabilityJudge};

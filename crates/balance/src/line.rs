@@ -30,7 +30,11 @@ impl LineReader {
     /// `synced = true` when the stream is known to start at a line boundary (after a flush and a
     /// quiet period); `false` drops everything up to the first line end.
     pub fn new(synced: bool) -> Self {
-        LineReader { buf: Vec::new(), synced, overlong: false }
+        LineReader {
+            buf: Vec::new(),
+            synced,
+            overlong: false,
+        }
     }
 
     /// Whether bytes of an unfinished line are waiting.
@@ -70,13 +74,16 @@ impl LineReader {
     }
 }
 
+/// A line as received and what the parser made of it.
+pub type ParsedLine = (Vec<u8>, Result<Frame, FrameError>);
+
 /// Parse every line of a stream with `protocol`: the pure path the fixture tests and the fuzz
 /// targets use. With `drop_first_partial`, the bytes up to the first line end are skipped.
 pub fn parse_stream<R: BufRead>(
     protocol: ProtocolKind,
     mut reader: R,
     drop_first_partial: bool,
-) -> std::io::Result<Vec<(Vec<u8>, Result<Frame, FrameError>)>> {
+) -> std::io::Result<Vec<ParsedLine>> {
     let mut lines = LineReader::new(!drop_first_partial);
     let mut out = Vec::new();
     let mut got = Vec::new();

@@ -22,7 +22,9 @@ pub fn open(path: &str, settings: &SerialSettings) -> Result<Box<dyn SerialPort>
         .timeout(Duration::from_millis(10))
         .open()
         .map_err(|e| match e.kind() {
-            serialport::ErrorKind::NoDevice => format!("{e} (is the balance plugged in? `tintlab balance list` shows the ports)"),
+            serialport::ErrorKind::NoDevice => {
+                format!("{e} (is the balance plugged in? `tintlab balance list` shows the ports)")
+            }
             _ => e.to_string(),
         })
 }
@@ -67,12 +69,18 @@ pub fn list() -> Result<Vec<PortEntry>, String> {
         .into_iter()
         .map(|p| {
             let kind = match p.port_type {
-                serialport::SerialPortType::UsbPort(u) => format!("USB {:04x}:{:04x}", u.vid, u.pid),
+                serialport::SerialPortType::UsbPort(u) => {
+                    format!("USB {:04x}:{:04x}", u.vid, u.pid)
+                }
                 serialport::SerialPortType::PciPort => "PCI".into(),
                 serialport::SerialPortType::BluetoothPort => "Bluetooth".into(),
                 serialport::SerialPortType::Unknown => "unknown".into(),
             };
-            PortEntry { by_id: by_id_alias(&p.port_name).map(|a| a.to_string_lossy().into_owned()), path: p.port_name, kind }
+            PortEntry {
+                by_id: by_id_alias(&p.port_name).map(|a| a.to_string_lossy().into_owned()),
+                path: p.port_name,
+                kind,
+            }
         })
         .collect())
 }

@@ -38,7 +38,11 @@ pub struct Identity {
 pub fn raw_text(line: &[u8]) -> String {
     line.iter()
         .flat_map(|&b| {
-            let s: Vec<char> = if (0x20..0x7f).contains(&b) { vec![b as char] } else { format!("\\x{b:02x}").chars().collect() };
+            let s: Vec<char> = if (0x20..0x7f).contains(&b) {
+                vec![b as char]
+            } else {
+                format!("\\x{b:02x}").chars().collect()
+            };
             s
         })
         .collect()

@@ -28,7 +28,9 @@ impl SerialSettings {
             .and_then(|b| b.parse().ok())
             .filter(|b| *b > 0)
             .ok_or_else(|| format!("{s:?}: the baud rate must come first, e.g. \"9600 8N1\""))?;
-        let frame = parts.next().ok_or_else(|| format!("{s:?}: no frame such as 8N1"))?;
+        let frame = parts
+            .next()
+            .ok_or_else(|| format!("{s:?}: no frame such as 8N1"))?;
         let fb = frame.as_bytes();
         if fb.len() != 3 {
             return Err(format!("{frame:?} is not a frame such as 8N1"));
@@ -43,7 +45,13 @@ impl SerialSettings {
         if parts.next().is_some() {
             return Err(format!("{s:?}: unexpected text after the flow control"));
         }
-        Ok(SerialSettings { baud, data_bits, parity, stop_bits, flow_control })
+        Ok(SerialSettings {
+            baud,
+            data_bits,
+            parity,
+            stop_bits,
+            flow_control,
+        })
     }
 }
 

@@ -17,7 +17,10 @@ pub struct StabilityConfig {
 impl Default for StabilityConfig {
     /// Two digits of a 0.01 g balance for one second.
     fn default() -> Self {
-        StabilityConfig { spread_g: 0.02, window: Duration::from_secs(1) }
+        StabilityConfig {
+            spread_g: 0.02,
+            window: Duration::from_secs(1),
+        }
     }
 }
 
@@ -30,7 +33,10 @@ pub struct StabilityJudge {
 
 impl StabilityJudge {
     pub fn new(config: StabilityConfig) -> Self {
-        StabilityJudge { config, readings: VecDeque::new() }
+        StabilityJudge {
+            config,
+            readings: VecDeque::new(),
+        }
     }
 
     pub fn config(&self) -> StabilityConfig {
@@ -69,7 +75,9 @@ impl StabilityJudge {
         let (lo, hi) = self
             .readings
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, g)| (lo.min(*g), hi.max(*g)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (_, g)| {
+                (lo.min(*g), hi.max(*g))
+            });
         hi - lo <= self.config.spread_g + 1e-9
     }
 }

@@ -45,12 +45,18 @@ impl ReflectanceBasis {
     }
 
     pub fn from_json_file(path: &std::path::Path) -> Result<ReflectanceBasis, ColorError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ColorError::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ColorError::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
         ReflectanceBasis::from_json_str(&text, &path.display().to_string())
     }
 
     pub fn from_json_str(text: &str, what: &str) -> Result<ReflectanceBasis, ColorError> {
-        let f: BasisFile = serde_json::from_str(text).map_err(|source| ColorError::Json { what: what.to_string(), source })?;
+        let f: BasisFile = serde_json::from_str(text).map_err(|source| ColorError::Json {
+            what: what.to_string(),
+            source,
+        })?;
         check_grid(f.start_nm, f.step_nm, f.count, what)?;
         let basis = ReflectanceBasis {
             name: f.name,
@@ -96,12 +102,16 @@ impl ReflectanceBasis {
             )));
         }
         if self.variances.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-            return Err(ColorError::Basis(format!("{what}: variances must be positive")));
+            return Err(ColorError::Basis(format!(
+                "{what}: variances must be positive"
+            )));
         }
         for (i, c) in self.components.iter().enumerate() {
             let n: f64 = c.0.iter().map(|v| v * v).sum();
             if (n - 1.0).abs() > 1e-4 {
-                return Err(ColorError::Basis(format!("{what}: component {i} has norm² {n}, expected 1 (orthonormal)")));
+                return Err(ColorError::Basis(format!(
+                    "{what}: component {i} has norm² {n}, expected 1 (orthonormal)"
+                )));
             }
         }
         Ok(())
@@ -110,10 +120,17 @@ impl ReflectanceBasis {
     /// Principal component analysis of `spectra` (at least 3), keeping `n_components`
     /// (1 to spectra - 1). Each component's largest-magnitude sample is made positive, the
     /// convention of data/color/make_data.py.
-    pub fn train(spectra: &[Spectrum], n_components: usize, name: &str, source: &str) -> Result<ReflectanceBasis, ColorError> {
+    pub fn train(
+        spectra: &[Spectrum],
+        n_components: usize,
+        name: &str,
+        source: &str,
+    ) -> Result<ReflectanceBasis, ColorError> {
         let n = spectra.len();
         if n < 3 {
-            return Err(ColorError::Basis(format!("training needs at least 3 spectra, got {n}")));
+            return Err(ColorError::Basis(format!(
+                "training needs at least 3 spectra, got {n}"
+            )));
         }
         if n_components == 0 || n_components >= n || n_components > N_SAMPLES {
             return Err(ColorError::Basis(format!(
@@ -122,9 +139,13 @@ impl ReflectanceBasis {
             )));
         }
         if spectra.iter().any(|s| s.0.iter().any(|v| !v.is_finite())) {
-            return Err(ColorError::Basis("training spectra must hold finite numbers".into()));
+            return Err(ColorError::Basis(
+                "training spectra must hold finite numbers".into(),
+            ));
         }
-        let mean = Spectrum(std::array::from_fn(|i| spectra.iter().map(|s| s.0[i]).sum::<f64>() / n as f64));
+        let mean = Spectrum(std::array::from_fn(|i| {
+            spectra.iter().map(|s| s.0[i]).sum::<f64>() / n as f64
+        }));
         let centred = DMatrix::from_fn(n, N_SAMPLES, |r, c| spectra[r].0[c] - mean.0[c]);
         let svd = centred.svd(false, true);
         let v_t = svd.v_t.expect("requested V^T");
@@ -142,14 +163,22 @@ impl ReflectanceBasis {
                 )));
             }
             let mut c: [f64; N_SAMPLES] = std::array::from_fn(|i| v_t[(j, i)]);
-            let imax = (0..N_SAMPLES).max_by(|&a, &b| c[a].abs().total_cmp(&c[b].abs())).unwrap();
+            let imax = (0..N_SAMPLES)
+                .max_by(|&a, &b| c[a].abs().total_cmp(&c[b].abs()))
+                .unwrap();
             if c[imax] < 0.0 {
                 c.iter_mut().for_each(|v| *v = -*v);
             }
             components.push(Spectrum(c));
             variances.push(var);
         }
-        Ok(ReflectanceBasis { name: name.to_string(), source: source.to_string(), mean, components, variances })
+        Ok(ReflectanceBasis {
+            name: name.to_string(),
+            source: source.to_string(),
+            mean,
+            components,
+            variances,
+        })
     }
 
     /// mean + Σ w_j component_j.
@@ -165,7 +194,13 @@ impl ReflectanceBasis {
     pub fn project(&self, spectrum: &Spectrum) -> Vec<f64> {
         self.components
             .iter()
-            .map(|c| c.0.iter().zip(&spectrum.0).zip(&self.mean.0).map(|((ci, s), m)| ci * (s - m)).sum())
+            .map(|c| {
+                c.0.iter()
+                    .zip(&spectrum.0)
+                    .zip(&self.mean.0)
+                    .map(|((ci, s), m)| ci * (s - m))
+                    .sum()
+            })
             .collect()
     }
 }

@@ -68,10 +68,23 @@ impl Colorimeter {
         let s = illuminant.spd();
         let c = cmfs(observer);
         let k = 100.0 / s.0.iter().zip(&c.y).map(|(s, y)| s * y).sum::<f64>();
-        let w = |cmf: &[f64; N_SAMPLES]| -> [f64; N_SAMPLES] { std::array::from_fn(|i| k * s.0[i] * cmf[i]) };
+        let w = |cmf: &[f64; N_SAMPLES]| -> [f64; N_SAMPLES] {
+            std::array::from_fn(|i| k * s.0[i] * cmf[i])
+        };
         let (wx, wy, wz) = (w(&c.x), w(&c.y), w(&c.z));
-        let white = Xyz { x: wx.iter().sum(), y: wy.iter().sum(), z: wz.iter().sum() };
-        Colorimeter { illuminant, observer, wx, wy, wz, white }
+        let white = Xyz {
+            x: wx.iter().sum(),
+            y: wy.iter().sum(),
+            z: wz.iter().sum(),
+        };
+        Colorimeter {
+            illuminant,
+            observer,
+            wx,
+            wy,
+            wz,
+            white,
+        }
     }
 
     pub fn illuminant(&self) -> Illuminant {
@@ -90,7 +103,11 @@ impl Colorimeter {
     pub fn xyz(&self, reflectance: &Spectrum) -> Xyz {
         let r = &reflectance.0;
         let dot = |w: &[f64; N_SAMPLES]| r.iter().zip(w).map(|(a, b)| a * b).sum::<f64>();
-        Xyz { x: dot(&self.wx), y: dot(&self.wy), z: dot(&self.wz) }
+        Xyz {
+            x: dot(&self.wx),
+            y: dot(&self.wy),
+            z: dot(&self.wz),
+        }
     }
 
     pub fn lab(&self, reflectance: &Spectrum) -> Lab {
@@ -110,7 +127,11 @@ pub fn xyz_to_lab(xyz: Xyz, white: Xyz) -> Lab {
         }
     }
     let (fx, fy, fz) = (f(xyz.x / white.x), f(xyz.y / white.y), f(xyz.z / white.z));
-    Lab { l: 116.0 * fy - 16.0, a: 500.0 * (fx - fy), b: 200.0 * (fy - fz) }
+    Lab {
+        l: 116.0 * fy - 16.0,
+        a: 500.0 * (fx - fy),
+        b: 200.0 * (fy - fz),
+    }
 }
 
 /// Inverse of [`xyz_to_lab`] (CIE 015:2018 eq. 8.7-8.9).
@@ -126,7 +147,11 @@ pub fn lab_to_xyz(lab: Lab, white: Xyz) -> Xyz {
     let fy = (lab.l + 16.0) / 116.0;
     let fx = fy + lab.a / 500.0;
     let fz = fy - lab.b / 200.0;
-    Xyz { x: white.x * finv(fx), y: white.y * finv(fy), z: white.z * finv(fz) }
+    Xyz {
+        x: white.x * finv(fx),
+        y: white.y * finv(fy),
+        z: white.z * finv(fz),
+    }
 }
 
 #[cfg(test)]
@@ -136,7 +161,11 @@ mod tests {
     #[test]
     fn lab_round_trips_through_xyz_in_both_branches() {
         let white = Colorimeter::new(Illuminant::D50, Observer::Cie1931TwoDegree).white();
-        for lab in [Lab::new(50.0, 20.0, -30.0), Lab::new(3.0, 1.0, -2.0), Lab::new(95.0, -5.0, 80.0)] {
+        for lab in [
+            Lab::new(50.0, 20.0, -30.0),
+            Lab::new(3.0, 1.0, -2.0),
+            Lab::new(95.0, -5.0, 80.0),
+        ] {
             let back = xyz_to_lab(lab_to_xyz(lab, white), white);
             for (p, q) in lab.to_array().iter().zip(back.to_array()) {
                 assert!((p - q).abs() < 1e-10, "{lab:?} -> {back:?}");

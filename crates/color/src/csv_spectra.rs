@@ -30,7 +30,10 @@ pub struct NamedSpectrum {
 fn parse_wavelength(cell: &str) -> Option<f64> {
     let t = cell.trim();
     let start = t.find(|c: char| c.is_ascii_digit())?;
-    let digits: String = t[start..].chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
+    let digits: String = t[start..]
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '.')
+        .collect();
     let rest = t[start + digits.len()..].trim().to_ascii_lowercase();
     if !(rest.is_empty() || rest == "nm") {
         return None;
@@ -39,8 +42,16 @@ fn parse_wavelength(cell: &str) -> Option<f64> {
 }
 
 /// Parse a spectra CSV. `source_name` names the file in errors.
-pub fn read_spectra_csv<R: std::io::Read>(reader: R, source_name: &str, scale: ReflectanceScale) -> Result<Vec<NamedSpectrum>, ColorError> {
-    let err = |line: u64, message: String| ColorError::Csv { source_name: source_name.to_string(), line, message };
+pub fn read_spectra_csv<R: std::io::Read>(
+    reader: R,
+    source_name: &str,
+    scale: ReflectanceScale,
+) -> Result<Vec<NamedSpectrum>, ColorError> {
+    let err = |line: u64, message: String| ColorError::Csv {
+        source_name: source_name.to_string(),
+        line,
+        message,
+    };
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -49,21 +60,44 @@ pub fn read_spectra_csv<R: std::io::Read>(reader: R, source_name: &str, scale: R
         .from_reader(reader);
     let mut records = rdr.records();
     let header = match records.next() {
-        None => return Err(err(1, "the file is empty; expected a header row `name,380,385,...`".into())),
-        Some(r) => r.map_err(|e| err(e.position().map_or(1, |p| p.line()), format!("cannot read the header: {e}")))?,
+        None => {
+            return Err(err(
+                1,
+                "the file is empty; expected a header row `name,380,385,...`".into(),
+            ))
+        }
+        Some(r) => r.map_err(|e| {
+            err(
+                e.position().map_or(1, |p| p.line()),
+                format!("cannot read the header: {e}"),
+            )
+        })?,
     };
     let header_line = header.position().map_or(1, |p| p.line());
     if header.len() < 3 {
-        return Err(err(header_line, "the header needs a name column and at least two wavelength columns".into()));
+        return Err(err(
+            header_line,
+            "the header needs a name column and at least two wavelength columns".into(),
+        ));
     }
     let mut wavelengths = Vec::with_capacity(header.len() - 1);
     for cell in header.iter().skip(1) {
-        let w = parse_wavelength(cell)
-            .ok_or_else(|| err(header_line, format!("header cell {cell:?} is not a wavelength in nm (e.g. 380 or 380nm)")))?;
+        let w = parse_wavelength(cell).ok_or_else(|| {
+            err(
+                header_line,
+                format!("header cell {cell:?} is not a wavelength in nm (e.g. 380 or 380nm)"),
+            )
+        })?;
         wavelengths.push(w);
     }
-    if wavelengths.windows(2).any(|w| !(w[1] > w[0])) {
-        return Err(err(header_line, "the wavelengths in the header must increase from left to right".into()));
+    if wavelengths
+        .windows(2)
+        .any(|w| w[1] <= w[0] || w[1].is_nan())
+    {
+        return Err(err(
+            header_line,
+            "the wavelengths in the header must increase from left to right".into(),
+        ));
     }
     let (first, last) = (wavelengths[0], *wavelengths.last().unwrap());
     if first > 400.0 || last < 700.0 {
@@ -78,13 +112,25 @@ pub fn read_spectra_csv<R: std::io::Read>(reader: R, source_name: &str, scale: R
     };
     let mut out = Vec::new();
     for rec in records {
-        let rec = rec.map_err(|e| err(e.position().map_or(0, |p| p.line()), format!("unreadable row: {e}")))?;
+        let rec = rec.map_err(|e| {
+            err(
+                e.position().map_or(0, |p| p.line()),
+                format!("unreadable row: {e}"),
+            )
+        })?;
         let line = rec.position().map_or(0, |p| p.line());
         if rec.iter().all(|c| c.is_empty()) {
             continue;
         }
         if rec.len() != wavelengths.len() + 1 {
-            return Err(err(line, format!("{} cells, but the header has {}", rec.len(), wavelengths.len() + 1)));
+            return Err(err(
+                line,
+                format!(
+                    "{} cells, but the header has {}",
+                    rec.len(),
+                    wavelengths.len() + 1
+                ),
+            ));
         }
         let name = rec[0].to_string();
         let mut values = Vec::with_capacity(wavelengths.len());
@@ -93,17 +139,29 @@ pub fn read_spectra_csv<R: std::io::Read>(reader: R, source_name: &str, scale: R
                 .parse()
                 .ok()
                 .filter(|v: &f64| v.is_finite())
-                .ok_or_else(|| err(line, format!("sample {name:?} at {w} nm: {cell:?} is not a number")))?;
+                .ok_or_else(|| {
+                    err(
+                        line,
+                        format!("sample {name:?} at {w} nm: {cell:?} is not a number"),
+                    )
+                })?;
             values.push(v * factor);
         }
         let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         if scale == ReflectanceScale::Fraction && max > 2.0 {
-            return Err(err(line, format!("sample {name:?} reaches {max}: the values look like percent; read them as percent")));
+            return Err(err(
+                line,
+                format!("sample {name:?} reaches {max}: the values look like percent; read them as percent"),
+            ));
         }
         if values.iter().any(|v| *v < -0.05) {
-            return Err(err(line, format!("sample {name:?} has a reflectance below -0.05; check the export")));
+            return Err(err(
+                line,
+                format!("sample {name:?} has a reflectance below -0.05; check the export"),
+            ));
         }
-        let spectrum = Spectrum::resample(&wavelengths, &values).map_err(|e| err(line, e.to_string()))?;
+        let spectrum =
+            Spectrum::resample(&wavelengths, &values).map_err(|e| err(line, e.to_string()))?;
         out.push(NamedSpectrum { name, spectrum });
     }
     if out.is_empty() {
@@ -132,13 +190,19 @@ mod tests {
     #[test]
     fn errors_name_the_line_and_the_fix() {
         let short = "name,450,500,550\na,0.1,0.2,0.3\n";
-        let e = read_spectra_csv(short.as_bytes(), "s.csv", ReflectanceScale::Fraction).unwrap_err().to_string();
+        let e = read_spectra_csv(short.as_bytes(), "s.csv", ReflectanceScale::Fraction)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("400-700"), "{e}");
         let percentish = "name,400,700\na,40,70\n";
-        let e = read_spectra_csv(percentish.as_bytes(), "p.csv", ReflectanceScale::Fraction).unwrap_err().to_string();
+        let e = read_spectra_csv(percentish.as_bytes(), "p.csv", ReflectanceScale::Fraction)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("percent") && e.contains("line 2"), "{e}");
         let ragged = "name,400,700\na,0.4\n";
-        let e = read_spectra_csv(ragged.as_bytes(), "r.csv", ReflectanceScale::Fraction).unwrap_err().to_string();
+        let e = read_spectra_csv(ragged.as_bytes(), "r.csv", ReflectanceScale::Fraction)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("2 cells"), "{e}");
         let word = "name,400,700\na,0.4,abc\n";
         assert!(read_spectra_csv(word.as_bytes(), "w.csv", ReflectanceScale::Fraction).is_err());

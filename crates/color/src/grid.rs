@@ -37,7 +37,10 @@ impl Spectrum {
             ))
         })?;
         if let Some(i) = arr.iter().position(|v| !v.is_finite()) {
-            return Err(ColorError::Invalid(format!("{what}: sample at {} nm is not a finite number", wavelength_nm(i))));
+            return Err(ColorError::Invalid(format!(
+                "{what}: sample at {} nm is not a finite number",
+                wavelength_nm(i)
+            )));
         }
         Ok(Spectrum(arr))
     }
@@ -53,11 +56,19 @@ impl Spectrum {
                 values.len()
             )));
         }
-        if wavelengths_nm.windows(2).any(|w| !(w[1] > w[0])) || wavelengths_nm.iter().any(|w| !w.is_finite()) {
-            return Err(ColorError::Invalid("wavelengths must be finite and strictly increasing".into()));
+        if wavelengths_nm
+            .windows(2)
+            .any(|w| w[1] <= w[0] || w[1].is_nan())
+            || wavelengths_nm.iter().any(|w| !w.is_finite())
+        {
+            return Err(ColorError::Invalid(
+                "wavelengths must be finite and strictly increasing".into(),
+            ));
         }
         if values.iter().any(|v| !v.is_finite()) {
-            return Err(ColorError::Invalid("spectral values must be finite numbers".into()));
+            return Err(ColorError::Invalid(
+                "spectral values must be finite numbers".into(),
+            ));
         }
         let mut out = [0.0; N_SAMPLES];
         let mut j = 0;
@@ -99,7 +110,11 @@ mod tests {
         for i in 0..N_SAMPLES {
             let w = wavelength_nm(i);
             let expect = 0.001 * w.min(730.0) - 0.2;
-            assert!((s.0[i] - expect).abs() < 1e-12, "{w} nm: {} vs {expect}", s.0[i]);
+            assert!(
+                (s.0[i] - expect).abs() < 1e-12,
+                "{w} nm: {} vs {expect}",
+                s.0[i]
+            );
         }
     }
 

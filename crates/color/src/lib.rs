@@ -36,9 +36,15 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum ColorError {
     #[error("cannot read {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{what} is not valid JSON: {source}")]
-    Json { what: String, source: serde_json::Error },
+    Json {
+        what: String,
+        source: serde_json::Error,
+    },
     #[error("unknown illuminant {0:?}: use D65, D50, A or a blackbody temperature such as 4700K (or blackbody:4700)")]
     UnknownIlluminant(String),
     #[error("blackbody temperature {0} K is outside 500-25000 K")]
@@ -50,9 +56,17 @@ pub enum ColorError {
     #[error("reflectance basis: {0}")]
     Basis(String),
     #[error("spectra CSV {source_name}, line {line}: {message}")]
-    Csv { source_name: String, line: u64, message: String },
+    Csv {
+        source_name: String,
+        line: u64,
+        message: String,
+    },
     #[error("band value {index} ({band}) is {value}: band reflectances must be finite numbers (fractions, typically 0-1)")]
-    BandValue { index: usize, band: &'static str, value: f64 },
+    BandValue {
+        index: usize,
+        band: &'static str,
+        value: f64,
+    },
     #[error("{0}")]
     Invalid(String),
 }

@@ -34,23 +34,44 @@ pub struct ColorPipeline {
 }
 
 impl ColorPipeline {
-    pub fn new(illuminant: Illuminant, observer: Observer, basis: ReflectanceBasis, bands: LedBands) -> Result<ColorPipeline, ColorError> {
+    pub fn new(
+        illuminant: Illuminant,
+        observer: Observer,
+        basis: ReflectanceBasis,
+        bands: LedBands,
+    ) -> Result<ColorPipeline, ColorError> {
         let colorimeter = Colorimeter::new(illuminant, observer);
         let encoder = SrgbEncoder::new(colorimeter.white());
         let reconstructor = SpectralReconstructor::new(basis, bands)?;
-        Ok(ColorPipeline { colorimeter, encoder, reconstructor })
+        Ok(ColorPipeline {
+            colorimeter,
+            encoder,
+            reconstructor,
+        })
     }
 
     /// The shipped basis (`data/color/basis_rawtoaces190.json`) and bands (`data/bands.json`).
-    pub fn with_defaults(illuminant: Illuminant, observer: Observer) -> Result<ColorPipeline, ColorError> {
-        ColorPipeline::new(illuminant, observer, ReflectanceBasis::rawtoaces190(), LedBands::device_default()?)
+    pub fn with_defaults(
+        illuminant: Illuminant,
+        observer: Observer,
+    ) -> Result<ColorPipeline, ColorError> {
+        ColorPipeline::new(
+            illuminant,
+            observer,
+            ReflectanceBasis::rawtoaces190(),
+            LedBands::device_default()?,
+        )
     }
 
     /// Same basis and bands under another illuminant or observer.
     pub fn with_viewing(&self, illuminant: Illuminant, observer: Observer) -> ColorPipeline {
         let colorimeter = Colorimeter::new(illuminant, observer);
         let encoder = SrgbEncoder::new(colorimeter.white());
-        ColorPipeline { colorimeter, encoder, reconstructor: self.reconstructor.clone() }
+        ColorPipeline {
+            colorimeter,
+            encoder,
+            reconstructor: self.reconstructor.clone(),
+        }
     }
 
     pub fn illuminant(&self) -> Illuminant {
@@ -78,11 +99,15 @@ impl ColorPipeline {
 
     /// CIELab of five band reflectances: the editor's inner loop.
     pub fn lab_from_bands(&self, band_values: &[f64; 5]) -> Result<Lab, ColorError> {
-        Ok(self.colorimeter.lab(&self.spectrum_from_bands(band_values)?))
+        Ok(self
+            .colorimeter
+            .lab(&self.spectrum_from_bands(band_values)?))
     }
 
     pub fn xyz_from_bands(&self, band_values: &[f64; 5]) -> Result<Xyz, ColorError> {
-        Ok(self.colorimeter.xyz(&self.spectrum_from_bands(band_values)?))
+        Ok(self
+            .colorimeter
+            .xyz(&self.spectrum_from_bands(band_values)?))
     }
 
     pub fn srgb_from_bands(&self, band_values: &[f64; 5]) -> Result<Srgb, ColorError> {
@@ -109,7 +134,14 @@ impl ColorPipeline {
         let xyz = self.colorimeter.xyz(reflectance);
         let lab = crate::colorimetry::xyz_to_lab(xyz, self.white());
         let srgb = self.srgb(xyz);
-        ColorResult { xyz, lab, hex: srgb.hex(), srgb, bounded: false, spectrum: *reflectance }
+        ColorResult {
+            xyz,
+            lab,
+            hex: srgb.hex(),
+            srgb,
+            bounded: false,
+            spectrum: *reflectance,
+        }
     }
 
     /// sRGB of tristimulus values computed under this pipeline's illuminant (Bradford-adapted).

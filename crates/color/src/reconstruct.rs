@@ -7,7 +7,9 @@
 //! and band noise of standard deviation σ (default 0.001 reflectance). That is the regularised
 //! least squares
 //!
-//!     minimise  |G(m + Bw) - b|² / σ²  +  Σ_j w_j² / λ_j     subject to 0 <= m + Bw <= 1,
+//! ```text
+//! minimise  |G(m + Bw) - b|² / σ²  +  Σ_j w_j² / λ_j     subject to 0 <= m + Bw <= 1,
+//! ```
 //!
 //! whose unconstrained solution is an affine map of b (precomputed, 81 x 5). When that spectrum
 //! leaves [0, 1] the bounds are enforced exactly by a primal active-set method (Nocedal &
@@ -28,6 +30,8 @@ pub const DEFAULT_BAND_NOISE_SD: f64 = 1e-3;
 const MAX_ITERATIONS: usize = 500;
 /// Feasibility slack for the bounds (reflectance units) and the zero-step test.
 const TOLERANCE: f64 = 1e-12;
+/// A step this small relative to the weights counts as zero.
+const ZERO_STEP: f64 = 1e-6;
 
 /// A reconstructed spectrum and how it was obtained.
 #[derive(Debug, Clone)]
@@ -41,6 +45,8 @@ pub struct Reconstruction {
     pub band_residual: f64,
     /// False if the bound solver stopped at its iteration limit (the spectrum is then clipped).
     pub converged: bool,
+    /// Active-set iterations spent on the bounds (0 on the fast path).
+    pub iterations: usize,
 }
 
 /// Precomputed reconstruction for one basis and one set of bands.
@@ -58,25 +64,51 @@ pub struct SpectralReconstructor {
     /// Components as rows per wavelength: basis_rows[i][j] = B_j(λ_i).
     basis_rows: Vec<Vec<f64>>,
     /// Hessian of the objective, (GB)ᵀ(GB)/σ² + diag(1/λ_j).
-    h: DMatrix<f64>,
+    h_scaled: DMatrix<f64>,
 }
 
 impl SpectralReconstructor {
-    pub fn new(basis: ReflectanceBasis, bands: LedBands) -> Result<SpectralReconstructor, ColorError> {
+    pub fn new(
+        basis: ReflectanceBasis,
+        bands: LedBands,
+    ) -> Result<SpectralReconstructor, ColorError> {
         SpectralReconstructor::with_band_noise(basis, bands, DEFAULT_BAND_NOISE_SD)
     }
 
     /// `band_noise_sd`: how closely the spectrum must reproduce the band values, relative to the
     /// prior; smaller follows the bands more tightly.
-    pub fn with_band_noise(basis: ReflectanceBasis, bands: LedBands, band_noise_sd: f64) -> Result<SpectralReconstructor, ColorError> {
+    pub fn with_band_noise(
+        basis: ReflectanceBasis,
+        bands: LedBands,
+        band_noise_sd: f64,
+    ) -> Result<SpectralReconstructor, ColorError> {
         if !(band_noise_sd.is_finite() && band_noise_sd > 0.0) {
-            return Err(ColorError::Invalid(format!("band noise {band_noise_sd} must be a positive number")));
+            return Err(ColorError::Invalid(format!(
+                "band noise {band_noise_sd} must be a positive number"
+            )));
         }
         let k = basis.components.len();
         let inv_s2 = 1.0 / (band_noise_sd * band_noise_sd);
         // A = G B (5 x k), g_m = G m.
-        let a = DMatrix::from_fn(5, k, |r, c| bands.weights(r).iter().zip(&basis.components[c].0).map(|(g, b)| g * b).sum());
-        let g_m = DVector::from_iterator(5, (0..5).map(|r| bands.weights(r).iter().zip(&basis.mean.0).map(|(g, m)| g * m).sum()));
+        let a = DMatrix::from_fn(5, k, |r, c| {
+            bands
+                .weights(r)
+                .iter()
+                .zip(&basis.components[c].0)
+                .map(|(g, b)| g * b)
+                .sum()
+        });
+        let g_m = DVector::from_iterator(
+            5,
+            (0..5).map(|r| {
+                bands
+                    .weights(r)
+                    .iter()
+                    .zip(&basis.mean.0)
+                    .map(|(g, m)| g * m)
+                    .sum()
+            }),
+        );
         let mut h = a.transpose() * &a * inv_s2;
         for j in 0..k {
             h[(j, j)] += 1.0 / basis.variances[j];
@@ -84,11 +116,17 @@ impl SpectralReconstructor {
         let hinv = h
             .clone()
             .cholesky()
-            .ok_or_else(|| ColorError::Basis("the reconstruction system is not positive definite (degenerate basis)".into()))?
+            .ok_or_else(|| {
+                ColorError::Basis(
+                    "the reconstruction system is not positive definite (degenerate basis)".into(),
+                )
+            })?
             .inverse();
         let w_map = &hinv * a.transpose() * inv_s2; // k x 5
         let w_offset: Vec<f64> = (-(&w_map * &g_m)).iter().copied().collect();
-        let basis_rows: Vec<Vec<f64>> = (0..N_SAMPLES).map(|i| (0..k).map(|j| basis.components[j].0[i]).collect()).collect();
+        let basis_rows: Vec<Vec<f64>> = (0..N_SAMPLES)
+            .map(|i| (0..k).map(|j| basis.components[j].0[i]).collect())
+            .collect();
         let mut offset = basis.mean.0;
         let mut map = [[0.0; 5]; N_SAMPLES];
         for i in 0..N_SAMPLES {
@@ -100,7 +138,18 @@ impl SpectralReconstructor {
                 }
             }
         }
-        Ok(SpectralReconstructor { basis, bands, k, offset, map, w_offset, w_map, basis_rows, h })
+        let h_scaled = &h / h.amax();
+        Ok(SpectralReconstructor {
+            basis,
+            bands,
+            k,
+            offset,
+            map,
+            w_offset,
+            w_map,
+            basis_rows,
+            h_scaled,
+        })
     }
 
     pub fn basis(&self) -> &ReflectanceBasis {
@@ -112,7 +161,11 @@ impl SpectralReconstructor {
 
     fn check(band_values: &[f64; 5]) -> Result<(), ColorError> {
         match band_values.iter().position(|v| !v.is_finite()) {
-            Some(index) => Err(ColorError::BandValue { index, band: BANDS[index].name(), value: band_values[index] }),
+            Some(index) => Err(ColorError::BandValue {
+                index,
+                band: BANDS[index].name(),
+                value: band_values[index],
+            }),
             None => Ok(()),
         }
     }
@@ -135,7 +188,9 @@ impl SpectralReconstructor {
     }
 
     fn unconstrained(&self, b: &[f64; 5]) -> [f64; N_SAMPLES] {
-        std::array::from_fn(|i| self.offset[i] + self.map[i].iter().zip(b).map(|(m, b)| m * b).sum::<f64>())
+        std::array::from_fn(|i| {
+            self.offset[i] + self.map[i].iter().zip(b).map(|(m, b)| m * b).sum::<f64>()
+        })
     }
 
     /// Bound constraint `c` as (row of B, sign, limit): sign · B_i w <= limit.
@@ -151,38 +206,61 @@ impl SpectralReconstructor {
 
     fn reconstruct_unchecked(&self, b: &[f64; 5]) -> Reconstruction {
         let k = self.k;
-        let mu: Vec<f64> = (0..k).map(|j| self.w_offset[j] + (0..5).map(|c| self.w_map[(j, c)] * b[c]).sum::<f64>()).collect();
+        let mu: Vec<f64> = (0..k)
+            .map(|j| self.w_offset[j] + (0..5).map(|c| self.w_map[(j, c)] * b[c]).sum::<f64>())
+            .collect();
         let mean = &self.basis.mean.0;
-        let value = |w: &[f64], i: usize| mean[i] + self.basis_rows[i].iter().zip(w).map(|(r, w)| r * w).sum::<f64>();
+        let value = |w: &[f64], i: usize| {
+            mean[i]
+                + self.basis_rows[i]
+                    .iter()
+                    .zip(w)
+                    .map(|(r, w)| r * w)
+                    .sum::<f64>()
+        };
         let bounded = (0..N_SAMPLES).any(|i| !(0.0..=1.0).contains(&value(&mu, i)));
         let mut w = mu.clone();
         let mut converged = true;
+        let mut iterations = 0;
         if bounded {
             converged = false;
             w = vec![0.0; k];
             let mut working: Vec<usize> = Vec::new();
             for _ in 0..MAX_ITERATIONS {
+                iterations += 1;
                 // Equality-constrained step: [H Aᵀ; A 0] [p; λ] = [-H(w - μ); 0].
                 let n = k + working.len();
                 let mut kkt = DMatrix::zeros(n, n);
                 let mut rhs = DVector::zeros(n);
-                kkt.view_mut((0, 0), (k, k)).copy_from(&self.h);
+                // Scaled for conditioning (H to unit size, bound rows to unit norm): neither
+                // changes p or the multipliers' signs.
+                let hs = &self.h_scaled;
+                kkt.view_mut((0, 0), (k, k)).copy_from(hs);
                 for r in 0..k {
-                    rhs[r] = -(0..k).map(|c| self.h[(r, c)] * (w[c] - mu[c])).sum::<f64>();
+                    rhs[r] = -(0..k).map(|c| hs[(r, c)] * (w[c] - mu[c])).sum::<f64>();
                 }
                 for (a, &c) in working.iter().enumerate() {
                     let (row, sign, _) = self.constraint(c);
+                    let norm = row.iter().map(|v| v * v).sum::<f64>().sqrt();
                     for j in 0..k {
-                        kkt[(k + a, j)] = sign * row[j];
-                        kkt[(j, k + a)] = sign * row[j];
+                        kkt[(k + a, j)] = sign * row[j] / norm;
+                        kkt[(j, k + a)] = sign * row[j] / norm;
                     }
                 }
-                let Some(sol) = kkt.lu().solve(&rhs) else { break };
+                let Some(sol) = kkt.lu().solve(&rhs) else {
+                    break;
+                };
+
                 let p: Vec<f64> = sol.iter().take(k).copied().collect();
                 let step_norm = p.iter().map(|v| v.abs()).fold(0.0, f64::max);
-                if step_norm <= TOLERANCE {
+                let w_norm = w.iter().map(|v| v.abs()).fold(0.0, f64::max);
+                // With k independent bounds active the step is zero by construction; otherwise
+                // compare with the weights' scale (the KKT system is only as exact as H's
+                // conditioning, about 1e-10 here).
+                if working.len() == k || step_norm <= ZERO_STEP * (1.0 + w_norm) {
                     // At the working set's optimum: drop the bound with the most negative multiplier.
-                    let worst = (0..working.len()).min_by(|&a, &b| sol[k + a].total_cmp(&sol[k + b]));
+                    let worst =
+                        (0..working.len()).min_by(|&a, &b| sol[k + a].total_cmp(&sol[k + b]));
                     match worst {
                         Some(a) if sol[k + a] < -TOLERANCE => {
                             working.remove(a);
@@ -220,7 +298,18 @@ impl SpectralReconstructor {
         }
         let spectrum = Spectrum(std::array::from_fn(|i| value(&w, i).clamp(0.0, 1.0)));
         let got = self.bands.band_values(&spectrum);
-        let band_residual = got.iter().zip(b).map(|(g, b)| (g - b).abs()).fold(0.0, f64::max);
-        Reconstruction { spectrum, weights: w, bounded, band_residual, converged }
+        let band_residual = got
+            .iter()
+            .zip(b)
+            .map(|(g, b)| (g - b).abs())
+            .fold(0.0, f64::max);
+        Reconstruction {
+            spectrum,
+            weights: w,
+            bounded,
+            band_residual,
+            converged,
+            iterations,
+        }
     }
 }

@@ -97,8 +97,12 @@ impl SrgbEncoder {
     pub fn new(white: Xyz) -> SrgbEncoder {
         let src = Vector3::new(white.x, white.y, white.z) / white.y;
         let dst = xy_to_xyz(WHITE_XY);
-        let to_rgb = rgb_to_xyz_matrix().try_inverse().expect("sRGB matrix is invertible");
-        SrgbEncoder { xyz100_to_linear: to_rgb * bradford(src, dst) / 100.0 }
+        let to_rgb = rgb_to_xyz_matrix()
+            .try_inverse()
+            .expect("sRGB matrix is invertible");
+        SrgbEncoder {
+            xyz100_to_linear: to_rgb * bradford(src, dst) / 100.0,
+        }
     }
 
     /// Linear sRGB components (not clipped).
@@ -109,7 +113,9 @@ impl SrgbEncoder {
 
     pub fn srgb(&self, xyz: Xyz) -> Srgb {
         let lin = self.linear(xyz);
-        let in_gamut = lin.iter().all(|v| (-GAMUT_TOLERANCE..=1.0 + GAMUT_TOLERANCE).contains(v));
+        let in_gamut = lin
+            .iter()
+            .all(|v| (-GAMUT_TOLERANCE..=1.0 + GAMUT_TOLERANCE).contains(v));
         let [r, g, b] = lin.map(encode);
         Srgb { r, g, b, in_gamut }
     }
@@ -126,14 +132,22 @@ mod tests {
         let forward = [0.4124, 0.3576, 0.1805, 0.2126, 0.7152, 0.0722, 0.0193, 0.1192, 0.9505];
         let m = rgb_to_xyz_matrix();
         for (i, p) in forward.iter().enumerate() {
-            assert!((m[(i / 3, i % 3)] - p).abs() <= 5e-5, "entry {i}: {} vs {p}", m[(i / 3, i % 3)]);
+            assert!(
+                (m[(i / 3, i % 3)] - p).abs() <= 5e-5,
+                "entry {i}: {} vs {p}",
+                m[(i / 3, i % 3)]
+            );
         }
         // Its printed inverse was computed from the rounded forward matrix, hence 5e-4.
         #[rustfmt::skip]
         let inverse = [3.2406, -1.5372, -0.4986, -0.9689, 1.8758, 0.0415, 0.0557, -0.2040, 1.0570];
         let mi = m.try_inverse().unwrap();
         for (i, p) in inverse.iter().enumerate() {
-            assert!((mi[(i / 3, i % 3)] - p).abs() <= 5e-4, "entry {i}: {} vs {p}", mi[(i / 3, i % 3)]);
+            assert!(
+                (mi[(i / 3, i % 3)] - p).abs() <= 5e-4,
+                "entry {i}: {} vs {p}",
+                mi[(i / 3, i % 3)]
+            );
         }
     }
 
@@ -142,7 +156,12 @@ mod tests {
         for v in [-0.1, 0.0, 0.002, 0.2, 0.9, 1.0, 1.3] {
             assert!((decode(encode(v)) - v).abs() < 1e-12);
         }
-        let s = Srgb { r: 1.2, g: -0.1, b: 0.5, in_gamut: false };
+        let s = Srgb {
+            r: 1.2,
+            g: -0.1,
+            b: 0.5,
+            in_gamut: false,
+        };
         let c = s.clipped();
         assert!((c[0] - 1.0).abs() < 1e-12 && c[1] == 0.0 && (c[2] - 0.5).abs() < 1e-12);
         assert_eq!(s.hex(), "#ff0080");

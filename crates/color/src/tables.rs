@@ -36,7 +36,12 @@ impl Observer {
 impl std::str::FromStr for Observer {
     type Err = ColorError;
     fn from_str(s: &str) -> Result<Observer, ColorError> {
-        match s.trim().to_ascii_lowercase().trim_end_matches('°').trim_end_matches("deg") {
+        match s
+            .trim()
+            .to_ascii_lowercase()
+            .trim_end_matches('°')
+            .trim_end_matches("deg")
+        {
             "2" | "cie1931" | "1931" | "cie1931_2" => Ok(Observer::Cie1931TwoDegree),
             "10" | "cie1964" | "1964" | "cie1964_10" => Ok(Observer::Cie1964TenDegree),
             _ => Err(ColorError::UnknownObserver(s.to_string())),
@@ -58,7 +63,9 @@ pub enum Illuminant {
     D50,
     A,
     /// A Planckian radiator at this temperature (kelvin).
-    Blackbody { kelvin: f64 },
+    Blackbody {
+        kelvin: f64,
+    },
 }
 
 impl Illuminant {
@@ -183,7 +190,12 @@ struct IlluminantsFile {
 }
 
 /// Check that a data file was written for this crate's grid.
-pub(crate) fn check_grid(start_nm: f64, step_nm: f64, count: usize, what: &str) -> Result<(), ColorError> {
+pub(crate) fn check_grid(
+    start_nm: f64,
+    step_nm: f64,
+    count: usize,
+    what: &str,
+) -> Result<(), ColorError> {
     if start_nm != START_NM || step_nm != STEP_NM || count != N_SAMPLES {
         return Err(ColorError::Invalid(format!(
             "{what} is sampled {start_nm} nm + {step_nm} nm x {count}; tintlab needs 380 nm + 5 nm x 81 (380-780 nm)"
@@ -193,25 +205,52 @@ pub(crate) fn check_grid(start_nm: f64, step_nm: f64, count: usize, what: &str) 
 }
 
 fn parse_tables() -> Result<Tables, ColorError> {
-    let c: CmfsFile = serde_json::from_str(CMFS_JSON)
-        .map_err(|source| ColorError::Json { what: "data/color/cie_cmfs.json".into(), source })?;
-    check_grid(c.grid.start_nm, c.grid.step_nm, c.grid.count, "data/color/cie_cmfs.json")?;
+    let c: CmfsFile = serde_json::from_str(CMFS_JSON).map_err(|source| ColorError::Json {
+        what: "data/color/cie_cmfs.json".into(),
+        source,
+    })?;
+    check_grid(
+        c.grid.start_nm,
+        c.grid.step_nm,
+        c.grid.count,
+        "data/color/cie_cmfs.json",
+    )?;
     let obs = |key: &str| -> Result<Cmfs, ColorError> {
-        let e = c.observers.get(key).ok_or_else(|| ColorError::Invalid(format!("cie_cmfs.json lacks {key}")))?;
+        let e = c
+            .observers
+            .get(key)
+            .ok_or_else(|| ColorError::Invalid(format!("cie_cmfs.json lacks {key}")))?;
         Ok(Cmfs {
             x: Spectrum::from_slice(&e.x, key)?.0,
             y: Spectrum::from_slice(&e.y, key)?.0,
             z: Spectrum::from_slice(&e.z, key)?.0,
         })
     };
-    let i: IlluminantsFile = serde_json::from_str(ILLUMINANTS_JSON)
-        .map_err(|source| ColorError::Json { what: "data/color/illuminants.json".into(), source })?;
-    check_grid(i.grid.start_nm, i.grid.step_nm, i.grid.count, "data/color/illuminants.json")?;
+    let i: IlluminantsFile =
+        serde_json::from_str(ILLUMINANTS_JSON).map_err(|source| ColorError::Json {
+            what: "data/color/illuminants.json".into(),
+            source,
+        })?;
+    check_grid(
+        i.grid.start_nm,
+        i.grid.step_nm,
+        i.grid.count,
+        "data/color/illuminants.json",
+    )?;
     let ill = |key: &str| -> Result<Spectrum, ColorError> {
-        let v = i.illuminants.get(key).ok_or_else(|| ColorError::Invalid(format!("illuminants.json lacks {key}")))?;
+        let v = i
+            .illuminants
+            .get(key)
+            .ok_or_else(|| ColorError::Invalid(format!("illuminants.json lacks {key}")))?;
         Spectrum::from_slice(v, key)
     };
-    Ok(Tables { cie1931: obs("cie1931_2deg")?, cie1964: obs("cie1964_10deg")?, d65: ill("D65")?, d50: ill("D50")?, a: ill("A")? })
+    Ok(Tables {
+        cie1931: obs("cie1931_2deg")?,
+        cie1964: obs("cie1964_10deg")?,
+        d65: ill("D65")?,
+        d50: ill("D50")?,
+        a: ill("A")?,
+    })
 }
 
 fn tables() -> &'static Tables {
@@ -239,11 +278,23 @@ mod tests {
     fn parses_illuminant_names() {
         assert_eq!("d65".parse::<Illuminant>().unwrap(), Illuminant::D65);
         assert_eq!("A".parse::<Illuminant>().unwrap(), Illuminant::A);
-        assert_eq!("4700K".parse::<Illuminant>().unwrap(), Illuminant::Blackbody { kelvin: 4700.0 });
-        assert_eq!("blackbody:4700".parse::<Illuminant>().unwrap(), Illuminant::Blackbody { kelvin: 4700.0 });
+        assert_eq!(
+            "4700K".parse::<Illuminant>().unwrap(),
+            Illuminant::Blackbody { kelvin: 4700.0 }
+        );
+        assert_eq!(
+            "blackbody:4700".parse::<Illuminant>().unwrap(),
+            Illuminant::Blackbody { kelvin: 4700.0 }
+        );
         assert!("F2".parse::<Illuminant>().is_err());
         assert!("100K".parse::<Illuminant>().is_err());
-        assert_eq!("10".parse::<Observer>().unwrap(), Observer::Cie1964TenDegree);
-        assert_eq!("2deg".parse::<Observer>().unwrap(), Observer::Cie1931TwoDegree);
+        assert_eq!(
+            "10".parse::<Observer>().unwrap(),
+            Observer::Cie1964TenDegree
+        );
+        assert_eq!(
+            "2deg".parse::<Observer>().unwrap(),
+            Observer::Cie1931TwoDegree
+        );
     }
 }

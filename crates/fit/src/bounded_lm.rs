@@ -41,10 +41,18 @@ pub struct TotalCap {
 
 impl Constraints {
     pub fn unbounded(n: usize) -> Self {
-        Constraints { lower: vec![f64::NEG_INFINITY; n], upper: vec![f64::INFINITY; n], total: None }
+        Constraints {
+            lower: vec![f64::NEG_INFINITY; n],
+            upper: vec![f64::INFINITY; n],
+            total: None,
+        }
     }
     pub fn non_negative(n: usize) -> Self {
-        Constraints { lower: vec![0.0; n], upper: vec![f64::INFINITY; n], total: None }
+        Constraints {
+            lower: vec![0.0; n],
+            upper: vec![f64::INFINITY; n],
+            total: None,
+        }
     }
 
     /// The nearest feasible point (Euclidean): clamp to the box; if the capped subset still sums
@@ -55,10 +63,19 @@ impl Constraints {
             y[i] = y[i].clamp(self.lower[i], self.upper[i]);
         }
         if let Some(cap) = &self.total {
-            let sum = |tau: f64| -> f64 { cap.indices.iter().map(|&i| (x[i] - tau).clamp(self.lower[i], self.upper[i])).sum() };
+            let sum = |tau: f64| -> f64 {
+                cap.indices
+                    .iter()
+                    .map(|&i| (x[i] - tau).clamp(self.lower[i], self.upper[i]))
+                    .sum()
+            };
             if sum(0.0) > cap.max {
                 let mut lo = 0.0;
-                let mut hi = cap.indices.iter().map(|&i| x[i] - self.lower[i]).fold(0.0, f64::max);
+                let mut hi = cap
+                    .indices
+                    .iter()
+                    .map(|&i| x[i] - self.lower[i])
+                    .fold(0.0, f64::max);
                 for _ in 0..200 {
                     let mid = 0.5 * (lo + hi);
                     if sum(mid) > cap.max {
@@ -77,15 +94,22 @@ impl Constraints {
 
     fn check(&self, n: usize) -> Result<()> {
         if self.lower.len() != n || self.upper.len() != n {
-            return Err(FitError::Solver(format!("constraints for {} parameters, problem has {n}", self.lower.len())));
+            return Err(FitError::Solver(format!(
+                "constraints for {} parameters, problem has {n}",
+                self.lower.len()
+            )));
         }
         if self.lower.iter().zip(&self.upper).any(|(l, u)| !(l <= u)) {
-            return Err(FitError::Solver("a lower bound exceeds its upper bound".into()));
+            return Err(FitError::Solver(
+                "a lower bound exceeds its upper bound".into(),
+            ));
         }
         if let Some(cap) = &self.total {
             let min_sum: f64 = cap.indices.iter().map(|&i| self.lower[i]).sum();
             if cap.indices.iter().any(|&i| i >= n) || min_sum > cap.max {
-                return Err(FitError::Solver("the total cap is infeasible with the lower bounds".into()));
+                return Err(FitError::Solver(
+                    "the total cap is infeasible with the lower bounds".into(),
+                ));
             }
         }
         Ok(())
@@ -105,7 +129,12 @@ pub struct SolverOptions {
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        SolverOptions { max_iterations: 200, ftol: 1e-10, xtol: 1e-10, gtol: 1e-12 }
+        SolverOptions {
+            max_iterations: 200,
+            ftol: 1e-10,
+            xtol: 1e-10,
+            gtol: 1e-12,
+        }
     }
 }
 
@@ -128,17 +157,27 @@ fn half_sq(r: &DVector<f64>) -> f64 {
 }
 
 /// Minimise 1/2 |r(x)|^2 subject to `constraints`, from `x0` (projected first).
-pub fn solve(problem: &dyn Problem, x0: &DVector<f64>, constraints: &Constraints, opts: &SolverOptions) -> Result<Solution> {
+pub fn solve(
+    problem: &dyn Problem,
+    x0: &DVector<f64>,
+    constraints: &Constraints,
+    opts: &SolverOptions,
+) -> Result<Solution> {
     let n = problem.n_params();
     constraints.check(n)?;
     if x0.len() != n {
-        return Err(FitError::Solver(format!("start point has {} values for {n} parameters", x0.len())));
+        return Err(FitError::Solver(format!(
+            "start point has {} values for {n} parameters",
+            x0.len()
+        )));
     }
     let mut x = constraints.project(x0);
     let (mut r, mut jac) = problem.residuals_and_jacobian(&x)?;
     let mut cost = half_sq(&r);
     if !cost.is_finite() {
-        return Err(FitError::Solver("the cost at the start point is not finite".into()));
+        return Err(FitError::Solver(
+            "the cost at the start point is not finite".into(),
+        ));
     }
     let mut evaluations = 1;
     let mut lambda: Option<f64> = None;
@@ -157,7 +196,7 @@ pub fn solve(problem: &dyn Problem, x0: &DVector<f64>, constraints: &Constraints
         }
         let lam = *lambda.get_or_insert(1e-3);
         // Active set: at a bound with the descent direction (-g) pointing outward.
-        let mut free: Vec<usize> = (0..n)
+        let free: Vec<usize> = (0..n)
             .filter(|&i| {
                 let at_lo = x[i] <= constraints.lower[i] + tol_of(i, &x);
                 let at_hi = x[i] >= constraints.upper[i] - tol_of(i, &x);
@@ -165,32 +204,23 @@ pub fn solve(problem: &dyn Problem, x0: &DVector<f64>, constraints: &Constraints
             })
             .collect();
         // Projected-gradient convergence test (scaled by sqrt(diag H)).
-        let pg = free.iter().map(|&i| (g[i] / h[(i, i)].max(1e-300 * max_diag).sqrt()).abs()).fold(0.0, f64::max);
+        let pg = free
+            .iter()
+            .map(|&i| (g[i] / h[(i, i)].max(1e-300 * max_diag).sqrt()).abs())
+            .fold(0.0, f64::max);
         if free.is_empty() || pg <= opts.gtol * (1.0 + (2.0 * cost).sqrt()) {
             converged = true;
             break;
         }
         let mut lambda_now = lam;
         for _attempt in 0..30 {
-            let mut step = solve_free(&h, &g, &free, lambda_now, max_diag, None);
-            // If the step would break the total cap and the cap is (nearly) tight, take the cap
-            // as an equality on the free capped parameters.
-            cap_active = false;
-            if let (Some(cap), Some(s)) = (&constraints.total, &step) {
-                let sum_now: f64 = cap.indices.iter().map(|&i| x[i]).sum();
-                let sum_step: f64 = cap.indices.iter().map(|&i| s[i]).sum();
-                if sum_now >= cap.max * (1.0 - 1e-9) && sum_step > 0.0 {
-                    let capped_free: Vec<usize> = free.iter().copied().filter(|i| cap.indices.contains(i)).collect();
-                    if !capped_free.is_empty() {
-                        step = solve_free(&h, &g, &free, lambda_now, max_diag, Some(&capped_free));
-                        cap_active = true;
-                    }
-                }
-            }
-            let Some(step) = step else {
+            let Some((step, cap_now)) =
+                constrained_step(&h, &g, &x, constraints, &free, lambda_now, max_diag)
+            else {
                 lambda_now *= 10.0;
                 continue;
             };
+            cap_active = cap_now;
             let trial = constraints.project(&(&x + &step));
             let actual_step = &trial - &x;
             if actual_step.norm() <= opts.xtol * (x.norm() + opts.xtol) {
@@ -201,9 +231,17 @@ pub fn solve(problem: &dyn Problem, x0: &DVector<f64>, constraints: &Constraints
             match problem.residuals(&trial) {
                 Ok(rt) if half_sq(&rt).is_finite() && half_sq(&rt) < cost => {
                     let new_cost = half_sq(&rt);
-                    let predicted = -(g.dot(&actual_step)) - 0.5 * actual_step.dot(&(&h * &actual_step));
-                    let rho = if predicted > 0.0 { (cost - new_cost) / predicted } else { 0.5 };
-                    lambda = Some((lambda_now * (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3))).max(1e-12));
+                    let predicted =
+                        -(g.dot(&actual_step)) - 0.5 * actual_step.dot(&(&h * &actual_step));
+                    let rho = if predicted > 0.0 {
+                        (cost - new_cost) / predicted
+                    } else {
+                        0.5
+                    };
+                    lambda = Some(
+                        (lambda_now * (1.0f64 / 3.0).max(1.0 - (2.0 * rho - 1.0).powi(3)))
+                            .max(1e-12),
+                    );
                     let rel = (cost - new_cost) / cost.max(1e-300);
                     x = trial;
                     let (r2, j2) = problem.residuals_and_jacobian(&x)?;
@@ -215,8 +253,6 @@ pub fn solve(problem: &dyn Problem, x0: &DVector<f64>, constraints: &Constraints
                         converged = true;
                         break 'outer;
                     }
-                    // Re-evaluate the active set from the new point.
-                    free.clear();
                     continue 'outer;
                 }
                 _ => {
@@ -229,19 +265,88 @@ pub fn solve(problem: &dyn Problem, x0: &DVector<f64>, constraints: &Constraints
         break;
     }
     let at_bound = (0..n)
-        .filter(|&i| x[i] <= constraints.lower[i] + tol_of(i, &x) || x[i] >= constraints.upper[i] - tol_of(i, &x))
+        .filter(|&i| {
+            x[i] <= constraints.lower[i] + tol_of(i, &x)
+                || x[i] >= constraints.upper[i] - tol_of(i, &x)
+        })
         .collect();
     if let Some(cap) = &constraints.total {
         let s: f64 = cap.indices.iter().map(|&i| x[i]).sum();
         cap_active = s >= cap.max * (1.0 - 1e-9);
     }
-    Ok(Solution { x, cost, iterations, evaluations, at_bound, total_cap_active: cap_active, converged })
+    Ok(Solution {
+        x,
+        cost,
+        iterations,
+        evaluations,
+        at_bound,
+        total_cap_active: cap_active,
+        converged,
+    })
+}
+
+/// The damped step with the active set refined inside it: parameters at a bound that the step
+/// would push outward are fixed and the step solved again (a primal active-set iteration), and
+/// the total cap is taken as an equality when it is tight and the step would exceed it.
+fn constrained_step(
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
+    x: &DVector<f64>,
+    constraints: &Constraints,
+    free0: &[usize],
+    lambda: f64,
+    max_diag: f64,
+) -> Option<(DVector<f64>, bool)> {
+    let mut free = free0.to_vec();
+    let tol = |i: usize| 1e-12 * (1.0 + x[i].abs());
+    for _ in 0..=x.len() {
+        if free.is_empty() {
+            return Some((DVector::zeros(x.len()), false));
+        }
+        let mut step = solve_free(h, g, &free, lambda, max_diag, None)?;
+        let mut cap_eq = false;
+        if let Some(cap) = &constraints.total {
+            let sum_now: f64 = cap.indices.iter().map(|&i| x[i]).sum();
+            let sum_step: f64 = cap.indices.iter().map(|&i| step[i]).sum();
+            if sum_now >= cap.max * (1.0 - 1e-9) && sum_step > 0.0 {
+                let capped_free: Vec<usize> = free
+                    .iter()
+                    .copied()
+                    .filter(|i| cap.indices.contains(i))
+                    .collect();
+                if !capped_free.is_empty() {
+                    step = solve_free(h, g, &free, lambda, max_diag, Some(&capped_free))?;
+                    cap_eq = true;
+                }
+            }
+        }
+        let outward: Vec<usize> = free
+            .iter()
+            .copied()
+            .filter(|&i| {
+                (x[i] <= constraints.lower[i] + tol(i) && step[i] < 0.0)
+                    || (x[i] >= constraints.upper[i] - tol(i) && step[i] > 0.0)
+            })
+            .collect();
+        if outward.is_empty() {
+            return Some((step, cap_eq));
+        }
+        free.retain(|i| !outward.contains(i));
+    }
+    None
 }
 
 /// Damped Gauss-Newton step on the free parameters (others zero):
 /// (H_ff + lambda D_ff) s_f = -g_f, D = diag(H) floored (More's scaling); with `equal_sum`, also
 /// sum of s over those indices = 0 (KKT system with one multiplier).
-fn solve_free(h: &DMatrix<f64>, g: &DVector<f64>, free: &[usize], lambda: f64, max_diag: f64, equal_sum: Option<&[usize]>) -> Option<DVector<f64>> {
+fn solve_free(
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
+    free: &[usize],
+    lambda: f64,
+    max_diag: f64,
+    equal_sum: Option<&[usize]>,
+) -> Option<DVector<f64>> {
     let m = free.len();
     let extra = usize::from(equal_sum.is_some());
     let mut a = DMatrix::<f64>::zeros(m + extra, m + extra);
@@ -275,7 +380,11 @@ fn solve_free(h: &DMatrix<f64>, g: &DVector<f64>, free: &[usize], lambda: f64, m
 
 /// Finite-difference Jacobian of `residuals` (forward differences with relative steps), for
 /// problems without an analytic one and for checking those that have one.
-pub fn numeric_jacobian(problem: &dyn Problem, x: &DVector<f64>, rel_step: f64) -> Result<DMatrix<f64>> {
+pub fn numeric_jacobian(
+    problem: &dyn Problem,
+    x: &DVector<f64>,
+    rel_step: f64,
+) -> Result<DMatrix<f64>> {
     let r0 = problem.residuals(x)?;
     let mut jac = DMatrix::zeros(r0.len(), x.len());
     for j in 0..x.len() {

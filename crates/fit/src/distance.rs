@@ -26,6 +26,21 @@ pub struct BandTarget {
     /// Measured reflectance, in `convention`.
     pub reflectance: f64,
     pub convention: ReflectanceConvention,
+    /// Weight of the reflectance term: F = E + weight (rho - rho')^2. The paper's eq. 7 has 1
+    /// ([`PAPER_REFLECTANCE_WEIGHT`]); `TINTLAB_REFLECTANCE_WEIGHT` overrides the default.
+    pub reflectance_weight: f64,
+}
+
+/// Eq. 7's weight of the reflectance term.
+pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
+
+/// The reflectance weight new targets get: `TINTLAB_REFLECTANCE_WEIGHT` if set, else eq. 7's 1.
+pub fn default_reflectance_weight() -> f64 {
+    std::env::var("TINTLAB_REFLECTANCE_WEIGHT")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|w| w.is_finite() && *w > 0.0)
+        .unwrap_or(PAPER_REFLECTANCE_WEIGHT)
 }
 
 /// Trapezoid weights over the (increasing) radii, normalised to sum to one.
@@ -48,13 +63,23 @@ fn weighted_mean(v: &[f64], w: &[f64]) -> f64 {
 
 impl BandTarget {
     /// From a measured band: the points of its fit range.
-    pub fn from_band(band: &BandMeasurement, convention: ReflectanceConvention) -> Result<BandTarget> {
-        let (r, v) = band.profile.points_in(band.fit_range.r0_mm, band.fit_range.r1_mm);
+    pub fn from_band(
+        band: &BandMeasurement,
+        convention: ReflectanceConvention,
+    ) -> Result<BandTarget> {
+        let (r, v) = band
+            .profile
+            .points_in(band.fit_range.r0_mm, band.fit_range.r1_mm);
         Self::new(r, v, band.reflectance, convention)
     }
 
     /// From explicit points (already restricted to the fit range).
-    pub fn new(r_mm: Vec<f64>, value: Vec<f64>, reflectance: f64, convention: ReflectanceConvention) -> Result<BandTarget> {
+    pub fn new(
+        r_mm: Vec<f64>,
+        value: Vec<f64>,
+        reflectance: f64,
+        convention: ReflectanceConvention,
+    ) -> Result<BandTarget> {
         if r_mm.len() < 3 || r_mm.len() != value.len() {
             return Err(FitError::Invalid(format!(
                 "a profile fit range needs at least 3 points (got {}); widen the fit range",
@@ -62,15 +87,27 @@ impl BandTarget {
             )));
         }
         if value.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-            return Err(FitError::Invalid("the fit range contains non-positive profile values; end it before the noise floor".into()));
+            return Err(FitError::Invalid(
+                "the fit range contains non-positive profile values; end it before the noise floor"
+                    .into(),
+            ));
         }
         if !(reflectance.is_finite() && reflectance >= 0.0) {
-            return Err(FitError::Invalid(format!("reflectance {reflectance} must be a finite fraction >= 0")));
+            return Err(FitError::Invalid(format!(
+                "reflectance {reflectance} must be a finite fraction >= 0"
+            )));
         }
         let weights = trapezoid_weights(&r_mm);
         let mu = weighted_mean(&value, &weights);
         let cube_roots = value.iter().map(|v| (v / mu).cbrt()).collect();
-        Ok(BandTarget { r_mm, weights, cube_roots, reflectance, convention })
+        Ok(BandTarget {
+            r_mm,
+            weights,
+            cube_roots,
+            reflectance,
+            convention,
+            reflectance_weight: default_reflectance_weight(),
+        })
     }
 
     /// Number of residuals: one per radius and one for the reflectance.
@@ -83,10 +120,14 @@ impl BandTarget {
         let mu = weighted_mean(profile, &self.weights);
         let n = self.r_mm.len();
         for i in 0..n {
-            let p = if mu > 0.0 { (profile[i].max(0.0) / mu).cbrt() } else { 0.0 };
+            let p = if mu > 0.0 {
+                (profile[i].max(0.0) / mu).cbrt()
+            } else {
+                0.0
+            };
             out[i] = self.weights[i].sqrt() * (p - self.cube_roots[i]);
         }
-        out[n] = reflectance - self.reflectance;
+        out[n] = self.reflectance_weight.sqrt() * (reflectance - self.reflectance);
     }
 
     /// The profile term E of eq. 9 and the reflectance term of eq. 7, for a prediction.
@@ -95,7 +136,11 @@ impl BandTarget {
         self.residuals_into(profile, reflectance, &mut r);
         let n = self.r_mm.len();
         let profile_e: f64 = r[..n].iter().map(|x| x * x).sum();
-        Distance { profile: profile_e, reflectance: r[n] * r[n] }
+        let d = reflectance - self.reflectance;
+        Distance {
+            profile: profile_e,
+            reflectance: d * d,
+        }
     }
 
     /// Distance of the model's prediction for `slab`.
@@ -140,24 +185,43 @@ pub fn band_residuals_and_jacobian(
     let one_minus = (1.0 - slab.albedo).max(1e-9);
     let ha = (1e-3 * one_minus).min(1e-4 * slab.albedo.max(1e-3));
     let d_a = {
-        let up = SlabBand { albedo: (slab.albedo + ha).min(1.0), ..*slab };
-        let dn = SlabBand { albedo: (slab.albedo - ha).max(0.0), ..*slab };
+        let up = SlabBand {
+            albedo: (slab.albedo + ha).min(1.0),
+            ..*slab
+        };
+        let dn = SlabBand {
+            albedo: (slab.albedo - ha).max(0.0),
+            ..*slab
+        };
         let (ru, rd) = (eval(&up)?, eval(&dn)?);
         let h = up.albedo - dn.albedo;
         ru.iter().zip(&rd).map(|(u, d)| (u - d) / h).collect()
     };
     let hs = 1e-4 * slab.sigma_t_per_mm;
     let d_s = {
-        let up = SlabBand { sigma_t_per_mm: slab.sigma_t_per_mm + hs, ..*slab };
-        let dn = SlabBand { sigma_t_per_mm: slab.sigma_t_per_mm - hs, ..*slab };
+        let up = SlabBand {
+            sigma_t_per_mm: slab.sigma_t_per_mm + hs,
+            ..*slab
+        };
+        let dn = SlabBand {
+            sigma_t_per_mm: slab.sigma_t_per_mm - hs,
+            ..*slab
+        };
         let (ru, rd) = (eval(&up)?, eval(&dn)?);
-        ru.iter().zip(&rd).map(|(u, d)| (u - d) / (2.0 * hs)).collect()
+        ru.iter()
+            .zip(&rd)
+            .map(|(u, d)| (u - d) / (2.0 * hs))
+            .collect()
     };
     Ok((r0, d_a, d_s))
 }
 
 /// Residuals only.
-pub fn band_residuals(model: &dyn ForwardModel, target: &BandTarget, slab: &SlabBand) -> Result<Vec<f64>> {
+pub fn band_residuals(
+    model: &dyn ForwardModel,
+    target: &BandTarget,
+    slab: &SlabBand,
+) -> Result<Vec<f64>> {
     let p = model.predict(slab, target.convention, &target.r_mm)?;
     let mut out = vec![0.0; target.residual_len()];
     target.residuals_into(&p.profile, p.reflectance, &mut out);
@@ -169,7 +233,13 @@ mod tests {
     use super::*;
 
     fn target(r: &[f64], v: &[f64]) -> BandTarget {
-        BandTarget::new(r.to_vec(), v.to_vec(), 0.5, ReflectanceConvention::Device45_0).unwrap()
+        BandTarget::new(
+            r.to_vec(),
+            v.to_vec(),
+            0.5,
+            ReflectanceConvention::Device45_0,
+        )
+        .unwrap()
     }
 
     #[test]
@@ -196,7 +266,8 @@ mod tests {
         let (mu, mu2) = (mean(k), mean(k2));
         // (a/mu)^(1/3) = exp(-k r / 3) mu^(-1/3); expand the square and integrate exactly.
         let int = |c: f64| (1.0 - (-c * l).exp()) / c;
-        let e = (mu.powf(-2.0 / 3.0) * int(2.0 * k / 3.0) + mu2.powf(-2.0 / 3.0) * int(2.0 * k2 / 3.0)
+        let e = (mu.powf(-2.0 / 3.0) * int(2.0 * k / 3.0)
+            + mu2.powf(-2.0 / 3.0) * int(2.0 * k2 / 3.0)
             - 2.0 * (mu * mu2).powf(-1.0 / 3.0) * int((k + k2) / 3.0))
             / l;
         let d = t.distance_parts(&a, 0.5).profile;

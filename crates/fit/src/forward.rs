@@ -27,10 +27,24 @@ pub struct SlabBand {
 
 impl SlabBand {
     /// From reduced scattering and absorption coefficients (1/mm).
-    pub fn from_coefficients(sigma_s_per_mm: f64, sigma_a_per_mm: f64, thickness_mm: Option<f64>, eta: f64) -> SlabBand {
+    pub fn from_coefficients(
+        sigma_s_per_mm: f64,
+        sigma_a_per_mm: f64,
+        thickness_mm: Option<f64>,
+        eta: f64,
+    ) -> SlabBand {
         let t = sigma_s_per_mm + sigma_a_per_mm;
-        let albedo = if t > 0.0 { (sigma_s_per_mm / t).clamp(0.0, 1.0) } else { 0.0 };
-        SlabBand { albedo, sigma_t_per_mm: t, thickness_mm, eta }
+        let albedo = if t > 0.0 {
+            (sigma_s_per_mm / t).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        SlabBand {
+            albedo,
+            sigma_t_per_mm: t,
+            thickness_mm,
+            eta,
+        }
     }
 
     /// Optical thickness sigma_t' d, `None` for semi-infinite.
@@ -40,14 +54,22 @@ impl SlabBand {
 
     pub fn check(&self) -> Result<()> {
         if !(self.albedo.is_finite() && (0.0..=1.0).contains(&self.albedo)) {
-            return Err(FitError::Model(format!("albedo {} outside [0, 1]", self.albedo)));
+            return Err(FitError::Model(format!(
+                "albedo {} outside [0, 1]",
+                self.albedo
+            )));
         }
         if !(self.sigma_t_per_mm.is_finite() && self.sigma_t_per_mm > 0.0) {
-            return Err(FitError::Model(format!("sigma_t = {} /mm must be > 0", self.sigma_t_per_mm)));
+            return Err(FitError::Model(format!(
+                "sigma_t = {} /mm must be > 0",
+                self.sigma_t_per_mm
+            )));
         }
         if let Some(d) = self.thickness_mm {
             if !(d.is_finite() && d > 0.0) {
-                return Err(FitError::Invalid(format!("thickness {d} mm must be > 0 (or null for semi-infinite)")));
+                return Err(FitError::Invalid(format!(
+                    "thickness {d} mm must be > 0 (or null for semi-infinite)"
+                )));
             }
         }
         Ok(())
@@ -70,14 +92,30 @@ pub trait ForwardModel: Send + Sync {
     /// Reflectance of the slab in `convention`.
     fn reflectance(&self, slab: &SlabBand, convention: ReflectanceConvention) -> Result<f64>;
     /// Reflectance and the profile at `r_mm`.
-    fn predict(&self, slab: &SlabBand, convention: ReflectanceConvention, r_mm: &[f64]) -> Result<BandPrediction>;
+    fn predict(
+        &self,
+        slab: &SlabBand,
+        convention: ReflectanceConvention,
+        r_mm: &[f64],
+    ) -> Result<BandPrediction>;
     /// The albedo whose reflectance at optical thickness `tau` (None: semi-infinite) is `rho`;
     /// the first step of the paper's initial guess (section 6.2). Clamped to the model's range.
-    fn invert_albedo(&self, rho: f64, tau: Option<f64>, eta: f64, convention: ReflectanceConvention) -> Result<f64> {
+    fn invert_albedo(
+        &self,
+        rho: f64,
+        tau: Option<f64>,
+        eta: f64,
+        convention: ReflectanceConvention,
+    ) -> Result<f64> {
         // Reflectance grows monotonically with albedo at fixed optical thickness: bisect on
         // log(1 - a) so the bright end (a -> 1), where rho changes fastest, is resolved.
         let eval = |a: f64| {
-            let slab = SlabBand { albedo: a, sigma_t_per_mm: 1.0, thickness_mm: tau, eta };
+            let slab = SlabBand {
+                albedo: a,
+                sigma_t_per_mm: 1.0,
+                thickness_mm: tau,
+                eta,
+            };
             self.reflectance(&slab, convention)
         };
         let mut lo_x = (1e-6f64).ln(); // x = ln(1 - a): x = ln(1e-6) is a = 0.999999
@@ -107,7 +145,13 @@ pub trait ReflectanceLookup: Send + Sync {
     fn name(&self) -> String;
     /// Reflectance in `convention` at reduced albedo `albedo` and optical thickness `tau`
     /// (`None`: semi-infinite), for relative index `eta`.
-    fn reflectance(&self, albedo: f64, tau: Option<f64>, eta: f64, convention: ReflectanceConvention) -> Result<f64>;
+    fn reflectance(
+        &self,
+        albedo: f64,
+        tau: Option<f64>,
+        eta: f64,
+        convention: ReflectanceConvention,
+    ) -> Result<f64>;
 }
 
 /// The paper's forward model: QD profile shape, reflectance from a [`ReflectanceLookup`].
@@ -120,11 +164,22 @@ impl<L: ReflectanceLookup> QdWithTable<L> {
     pub fn new(lookup: L) -> Self {
         // A coarser time grid than the optics default: fits evaluate the model thousands of times
         // and the profile shape changes by < 0.5 % (optics QdOptions docs).
-        QdWithTable { lookup, qd: QdOptions { bin_ratio: 1.3, ..QdOptions::default() } }
+        QdWithTable {
+            lookup,
+            qd: QdOptions {
+                bin_ratio: 1.3,
+                ..QdOptions::default()
+            },
+        }
     }
 
     fn qd(&self, slab: &SlabBand) -> Result<QuantizedDiffusion> {
-        let params = QdParams { albedo: slab.albedo, sigma_t_per_mm: slab.sigma_t_per_mm, thickness_mm: slab.thickness_mm, eta: slab.eta };
+        let params = QdParams {
+            albedo: slab.albedo,
+            sigma_t_per_mm: slab.sigma_t_per_mm,
+            thickness_mm: slab.thickness_mm,
+            eta: slab.eta,
+        };
         Ok(QuantizedDiffusion::with_options(params, self.qd)?)
     }
 }
@@ -135,13 +190,24 @@ impl<L: ReflectanceLookup> ForwardModel for QdWithTable<L> {
     }
     fn reflectance(&self, slab: &SlabBand, convention: ReflectanceConvention) -> Result<f64> {
         slab.check()?;
-        self.lookup.reflectance(slab.albedo, slab.optical_thickness(), slab.eta, convention)
+        self.lookup
+            .reflectance(slab.albedo, slab.optical_thickness(), slab.eta, convention)
     }
-    fn predict(&self, slab: &SlabBand, convention: ReflectanceConvention, r_mm: &[f64]) -> Result<BandPrediction> {
+    fn predict(
+        &self,
+        slab: &SlabBand,
+        convention: ReflectanceConvention,
+        r_mm: &[f64],
+    ) -> Result<BandPrediction> {
         slab.check()?;
         let qd = self.qd(slab)?;
-        let reflectance = self.lookup.reflectance(slab.albedo, slab.optical_thickness(), slab.eta, convention)?;
-        Ok(BandPrediction { reflectance, profile: qd.profile_many(r_mm) })
+        let reflectance =
+            self.lookup
+                .reflectance(slab.albedo, slab.optical_thickness(), slab.eta, convention)?;
+        Ok(BandPrediction {
+            reflectance,
+            profile: qd.profile_many(r_mm),
+        })
     }
 }
 
@@ -160,13 +226,33 @@ impl ReflectanceLookup for QdTotalReflectance {
     fn name(&self) -> String {
         "qd-total".into()
     }
-    fn reflectance(&self, albedo: f64, tau: Option<f64>, eta: f64, convention: ReflectanceConvention) -> Result<f64> {
+    fn reflectance(
+        &self,
+        albedo: f64,
+        tau: Option<f64>,
+        eta: f64,
+        convention: ReflectanceConvention,
+    ) -> Result<f64> {
         // Reflectance depends on sigma_t and d only through tau: evaluate at sigma_t = 1 /mm.
-        let params = QdParams { albedo, sigma_t_per_mm: 1.0, thickness_mm: tau, eta };
-        let total = QuantizedDiffusion::with_options(params, QdOptions { bin_ratio: 1.3, ..self.qd })?.total();
+        let params = QdParams {
+            albedo,
+            sigma_t_per_mm: 1.0,
+            thickness_mm: tau,
+            eta,
+        };
+        let total = QuantizedDiffusion::with_options(
+            params,
+            QdOptions {
+                bin_ratio: 1.3,
+                ..self.qd
+            },
+        )?
+        .total();
         Ok(match convention {
             ReflectanceConvention::Device45_0 => total,
-            ReflectanceConvention::NormalDiffuseSce => total * tintlab_optics::fresnel::transmittance(1.0, eta, 1.0),
+            ReflectanceConvention::NormalDiffuseSce => {
+                total * tintlab_optics::fresnel::transmittance(1.0, eta, 1.0)
+            }
         })
     }
 }
@@ -179,7 +265,9 @@ pub struct McTableReflectance {
 impl McTableReflectance {
     pub fn load(path: &std::path::Path) -> Result<Self> {
         let t = tintlab_optics::reflectance_table::ReflectanceTables::load(path)?;
-        Ok(McTableReflectance { tables: std::sync::Arc::new(t) })
+        Ok(McTableReflectance {
+            tables: std::sync::Arc::new(t),
+        })
     }
 }
 
@@ -195,14 +283,24 @@ impl ReflectanceLookup for McTableReflectance {
     fn name(&self) -> String {
         "mc-table".into()
     }
-    fn reflectance(&self, albedo: f64, tau: Option<f64>, eta: f64, convention: ReflectanceConvention) -> Result<f64> {
+    fn reflectance(
+        &self,
+        albedo: f64,
+        tau: Option<f64>,
+        eta: f64,
+        convention: ReflectanceConvention,
+    ) -> Result<f64> {
         let n = self.tables.optics.n_slab;
         if (eta - n).abs() > 1e-6 {
             return Err(FitError::Invalid(format!(
                 "the reflectance tables were simulated for eta = {n}, the material has eta = {eta}; build tables for this index"
             )));
         }
-        Ok(self.tables.lookup(table_convention(convention), albedo, tau.unwrap_or(f64::INFINITY))?)
+        Ok(self.tables.lookup(
+            table_convention(convention),
+            albedo,
+            tau.unwrap_or(f64::INFINITY),
+        )?)
     }
 }
 

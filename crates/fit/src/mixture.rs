@@ -38,9 +38,16 @@ pub type Coefficients = (f64, f64);
 fn slab_of(sigma_s: f64, sigma_a: f64, thickness_mm: Option<f64>, eta: f64) -> Result<SlabBand> {
     let t = sigma_s + sigma_a;
     if !(t.is_finite() && t > 0.0 && sigma_s >= 0.0 && sigma_a >= 0.0) {
-        return Err(FitError::Model(format!("mixture coefficients sigma_s {sigma_s}, sigma_a {sigma_a} /mm are not a medium")));
+        return Err(FitError::Model(format!(
+            "mixture coefficients sigma_s {sigma_s}, sigma_a {sigma_a} /mm are not a medium"
+        )));
     }
-    Ok(SlabBand { albedo: sigma_s / t, sigma_t_per_mm: t, thickness_mm, eta })
+    Ok(SlabBand {
+        albedo: sigma_s / t,
+        sigma_t_per_mm: t,
+        thickness_mm,
+        eta,
+    })
 }
 
 /// Eq. 13 / 15 for one band: parameters are (sigma_s, sigma_a) of the pigments in `free`.
@@ -54,7 +61,12 @@ pub struct PigmentBandProblem<'a> {
 
 impl PigmentBandProblem<'_> {
     pub fn x_from_coefficients(&self) -> DVector<f64> {
-        DVector::from_iterator(2 * self.free.len(), self.free.iter().flat_map(|&p| [self.coefficients[p].0, self.coefficients[p].1]))
+        DVector::from_iterator(
+            2 * self.free.len(),
+            self.free
+                .iter()
+                .flat_map(|&p| [self.coefficients[p].0, self.coefficients[p].1]),
+        )
     }
 
     pub fn coefficients_with(&self, x: &DVector<f64>) -> Vec<Coefficients> {
@@ -111,7 +123,10 @@ impl Problem for PigmentBandProblem<'_> {
             .map(|row| {
                 let slab = self.mix(row, &coef)?;
                 let w = row.weight.sqrt();
-                Ok(band_residuals(self.model, &row.target, &slab)?.into_iter().map(|v| v * w).collect())
+                Ok(band_residuals(self.model, &row.target, &slab)?
+                    .into_iter()
+                    .map(|v| v * w)
+                    .collect())
             })
             .collect::<Result<_>>()?;
         Ok(DVector::from_vec(parts.concat()))
@@ -207,7 +222,8 @@ impl Problem for RecipeProblem<'_> {
             .into_par_iter()
             .map(|b| {
                 let slab = self.slab(b, x)?;
-                let (r, da, ds) = band_residuals_and_jacobian(self.model, &self.bands[b].target, &slab)?;
+                let (r, da, ds) =
+                    band_residuals_and_jacobian(self.model, &self.bands[b].target, &slab)?;
                 Ok((r, da, ds, slab))
             })
             .collect::<Result<_>>()?;

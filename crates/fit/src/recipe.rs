@@ -32,14 +32,23 @@ pub struct GamutTolerance {
     /// Allowed |rho - rho'|: `reflectance_abs` + `reflectance_rel` * rho'.
     pub reflectance_abs: f64,
     pub reflectance_rel: f64,
-    /// Allowed profile distance E (eq. 9); 1e-3 is an RMS cube-root deviation of about 3 %,
-    /// i.e. about 10 % in profile value.
+    /// Allowed profile distance E (eq. 9) beyond what the forward model achieves for the target
+    /// itself: a band falls short when E > `profile_factor` * E_fit + `profile`, E_fit being the
+    /// profile term of the target's own single-material fit (section 6.2), so measurement noise
+    /// and model error do not count as a shortfall. 2e-4 is an RMS cube-root deviation of about
+    /// 1.4 %, i.e. about 4 % in profile value.
     pub profile: f64,
+    pub profile_factor: f64,
 }
 
 impl Default for GamutTolerance {
     fn default() -> Self {
-        GamutTolerance { reflectance_abs: 0.003, reflectance_rel: 0.01, profile: 1e-3 }
+        GamutTolerance {
+            reflectance_abs: 0.003,
+            reflectance_rel: 0.01,
+            profile: 2e-4,
+            profile_factor: 2.0,
+        }
     }
 }
 
@@ -54,7 +63,11 @@ pub struct RecipeOptions {
 
 impl Default for RecipeOptions {
     fn default() -> Self {
-        RecipeOptions { thickness_mm: None, max_total_fraction: None, tolerance: GamutTolerance::default() }
+        RecipeOptions {
+            thickness_mm: None,
+            max_total_fraction: None,
+            tolerance: GamutTolerance::default(),
+        }
     }
 }
 
@@ -117,22 +130,37 @@ pub fn check_inputs(target: &Measurement, set: &PigmentSet, opts: &RecipeOptions
             names.join(", ")
         )));
     }
-    let missing: Vec<&str> = BANDS.iter().filter(|b| !target.bands.contains_key(b)).map(|b| b.name()).collect();
+    let missing: Vec<&str> = BANDS
+        .iter()
+        .filter(|b| !target.bands.contains_key(b))
+        .map(|b| b.name())
+        .collect();
     if !missing.is_empty() {
-        return Err(FitError::Invalid(format!("target '{}' lacks band(s) {}; measure all five bands", target.name, missing.join(", "))));
+        return Err(FitError::Invalid(format!(
+            "target '{}' lacks band(s) {}; measure all five bands",
+            target.name,
+            missing.join(", ")
+        )));
     }
     if let Some(d) = opts.thickness_mm {
         if !(d.is_finite() && d > 0.0) {
-            return Err(FitError::Invalid(format!("thickness {d} mm: the part's thickness must be > 0 mm")));
+            return Err(FitError::Invalid(format!(
+                "thickness {d} mm: the part's thickness must be > 0 mm"
+            )));
         }
     }
     if let Some(m) = opts.max_total_fraction {
         if !(m.is_finite() && m > 0.0 && m <= 1.0) {
-            return Err(FitError::Invalid(format!("max total {m}: the cure limit is a mass fraction in (0, 1] (0.05 = 5 %)")));
+            return Err(FitError::Invalid(format!(
+                "max total {m}: the cure limit is a mass fraction in (0, 1] (0.05 = 5 %)"
+            )));
         }
     }
     if set.pigment_names().is_empty() {
-        return Err(FitError::Invalid(format!("the pigment set '{}' has no pigments besides the base", set.name)));
+        return Err(FitError::Invalid(format!(
+            "the pigment set '{}' has no pigments besides the base",
+            set.name
+        )));
     }
     if (set.eta - target.eta).abs() > 1e-6 {
         return Err(FitError::Invalid(format!(
@@ -145,7 +173,14 @@ pub fn check_inputs(target: &Measurement, set: &PigmentSet, opts: &RecipeOptions
 
 /// Constraints of a recipe over `n` pigments.
 pub fn recipe_constraints(n: usize, max_total: f64) -> Constraints {
-    Constraints { lower: vec![0.0; n], upper: vec![max_total; n], total: Some(TotalCap { indices: (0..n).collect(), max: max_total }) }
+    Constraints {
+        lower: vec![0.0; n],
+        upper: vec![max_total; n],
+        total: Some(TotalCap {
+            indices: (0..n).collect(),
+            max: max_total,
+        }),
+    }
 }
 
 /// The per-band recipe problem data for a pigment set (pigment order: `set.pigment_names()`).
@@ -157,7 +192,10 @@ pub fn recipe_bands(set: &PigmentSet, targets: &[BandTarget]) -> Vec<RecipeBand>
         .enumerate()
         .map(|(b, t)| RecipeBand {
             target: t.clone(),
-            pigments: names.iter().map(|n| (set.pigments[*n].sigma_s[b], set.pigments[*n].sigma_a[b])).collect(),
+            pigments: names
+                .iter()
+                .map(|n| (set.pigments[*n].sigma_s[b], set.pigments[*n].sigma_a[b]))
+                .collect(),
             base: (base.sigma_s[b], base.sigma_a[b]),
         })
         .collect()
@@ -182,7 +220,11 @@ impl Problem for LinearInit {
 }
 
 /// Solve c^T Sigma = Sigma_hat (sigma_s and sigma_t per band) for c >= 0, total <= cap.
-pub fn linear_initial(set: &PigmentSet, fits: &BTreeMap<Band, BandFit>, max_total: f64) -> Result<DVector<f64>> {
+pub fn linear_initial(
+    set: &PigmentSet,
+    fits: &BTreeMap<Band, BandFit>,
+    max_total: f64,
+) -> Result<DVector<f64>> {
     let names = set.pigment_names();
     let base = &set.pigments[PigmentSet::BASE];
     let nb = set.bands.len();
@@ -203,12 +245,22 @@ pub fn linear_initial(set: &PigmentSet, fits: &BTreeMap<Band, BandFit>, max_tota
     }
     let problem = LinearInit { a, b };
     let x0 = DVector::from_element(names.len(), 0.0);
-    let sol = solve(&problem, &x0, &recipe_constraints(names.len(), max_total), &SolverOptions::default())?;
+    let sol = solve(
+        &problem,
+        &x0,
+        &recipe_constraints(names.len(), max_total),
+        &SolverOptions::default(),
+    )?;
     Ok(sol.x)
 }
 
 /// Global recipe (section 6.4) for a target with a pigment set.
-pub fn optimise_recipe(model: &dyn ForwardModel, set: &PigmentSet, target: &Measurement, opts: &RecipeOptions) -> Result<RecipeResult> {
+pub fn optimise_recipe(
+    model: &dyn ForwardModel,
+    set: &PigmentSet,
+    target: &Measurement,
+    opts: &RecipeOptions,
+) -> Result<RecipeResult> {
     let start = Instant::now();
     check_inputs(target, set, opts)?;
     let fits = fit_measurement(model, target)?;
@@ -221,27 +273,65 @@ pub fn optimise_recipe(model: &dyn ForwardModel, set: &PigmentSet, target: &Meas
 
 /// The band targets of a measurement, in `BANDS` order.
 pub fn band_targets(target: &Measurement) -> Result<Vec<BandTarget>> {
-    BANDS.iter().map(|b| BandTarget::from_band(target.band(*b), target.reflectance_convention)).collect()
+    BANDS
+        .iter()
+        .map(|b| BandTarget::from_band(target.band(*b), target.reflectance_convention))
+        .collect()
 }
 
 /// Eq. 14 from a given start, and the report.
-pub fn optimise_from(model: &dyn ForwardModel, set: &PigmentSet, target: &Measurement, opts: &RecipeOptions, c0: &DVector<f64>) -> Result<RecipeResult> {
+pub fn optimise_from(
+    model: &dyn ForwardModel,
+    set: &PigmentSet,
+    target: &Measurement,
+    opts: &RecipeOptions,
+    c0: &DVector<f64>,
+) -> Result<RecipeResult> {
     let max_total = opts.max_total_fraction.unwrap_or(set.max_total_fraction);
     let thickness = opts.thickness_mm.or(target.thickness_mm);
     let targets = band_targets(target)?;
-    let problem = RecipeProblem { model, bands: recipe_bands(set, &targets), thickness_mm: thickness, eta: target.eta };
+    let problem = RecipeProblem {
+        model,
+        bands: recipe_bands(set, &targets),
+        thickness_mm: thickness,
+        eta: target.eta,
+    };
     let constraints = recipe_constraints(problem.n_params(), max_total);
-    let sol = solve(&problem, c0, &constraints, &SolverOptions { max_iterations: 100, ftol: 1e-9, ..SolverOptions::default() })?;
+    let sol = solve(
+        &problem,
+        c0,
+        &constraints,
+        &SolverOptions {
+            max_iterations: 100,
+            ftol: 1e-9,
+            ..SolverOptions::default()
+        },
+    )?;
     // The start itself may be better when the solver stalls at once (never worse than the start).
-    let mut result = report(model, set, target, &problem, &sol.x, opts, max_total)?;
+    let own = fit_measurement(model, target)?;
+    let mut result = report(
+        model,
+        set,
+        target,
+        &problem,
+        &sol.x,
+        opts,
+        max_total,
+        Some(&own),
+    )?;
     result.iterations = sol.iterations;
     result.total_cap_active = sol.total_cap_active;
     let names = set.pigment_names();
-    result.initial_fractions = names.iter().enumerate().map(|(p, n)| (n.to_string(), c0[p])).collect();
+    result.initial_fractions = names
+        .iter()
+        .enumerate()
+        .map(|(p, n)| (n.to_string(), c0[p]))
+        .collect();
     Ok(result)
 }
 
 /// Predictions and gamut of fractions `c` for `target`.
+#[allow(clippy::too_many_arguments)]
 pub fn report(
     model: &dyn ForwardModel,
     set: &PigmentSet,
@@ -250,6 +340,7 @@ pub fn report(
     c: &DVector<f64>,
     opts: &RecipeOptions,
     max_total: f64,
+    own_fit: Option<&BTreeMap<Band, BandFit>>,
 ) -> Result<RecipeResult> {
     let names = set.pigment_names();
     let mut predicted = BTreeMap::new();
@@ -271,7 +362,9 @@ pub fn report(
         let tol = &opts.tolerance;
         let drho = p.reflectance - m.reflectance;
         let rho_short = drho.abs() > tol.reflectance_abs + tol.reflectance_rel * m.reflectance;
-        let prof_short = d.profile > tol.profile;
+        let e_fit = own_fit.map_or(0.0, |f| f[band].distance.profile);
+        let prof_limit = tol.profile_factor * e_fit + tol.profile;
+        let prof_short = d.profile > prof_limit;
         let shortfall = match (rho_short, prof_short) {
             (false, false) => None,
             _ => {
@@ -286,7 +379,7 @@ pub fn report(
                     ));
                 }
                 if prof_short {
-                    parts.push(format!("profile distance E = {:.2e} (tolerance {:.1e})", d.profile, tol.profile));
+                    parts.push(format!("profile distance E = {:.2e} (limit {:.1e}: {} x the target's own fit {:.1e} + {:.1e})", d.profile, prof_limit, tol.profile_factor, e_fit, tol.profile));
                 }
                 Some(parts.join("; "))
             }
@@ -294,13 +387,32 @@ pub fn report(
         if shortfall.is_some() {
             short_bands.push(*band);
         }
-        bands.insert(*band, BandGamut { target_reflectance: m.reflectance, predicted_reflectance: p.reflectance, distance: d, short: shortfall.is_some(), shortfall });
+        bands.insert(
+            *band,
+            BandGamut {
+                target_reflectance: m.reflectance,
+                predicted_reflectance: p.reflectance,
+                distance: d,
+                short: shortfall.is_some(),
+                shortfall,
+            },
+        );
         predicted.insert(
             *band,
-            PredictedBand { reflectance: p.reflectance, profile: PredictedProfile { r_mm: r, value: p.profile.iter().map(|x| x * scale).collect() } },
+            PredictedBand {
+                reflectance: p.reflectance,
+                profile: PredictedProfile {
+                    r_mm: r,
+                    value: p.profile.iter().map(|x| x * scale).collect(),
+                },
+            },
         );
     }
-    let fractions = names.iter().enumerate().map(|(p, n)| (n.to_string(), c[p].max(0.0))).collect();
+    let fractions = names
+        .iter()
+        .enumerate()
+        .map(|(p, n)| (n.to_string(), c[p].max(0.0)))
+        .collect();
     Ok(RecipeResult {
         fractions,
         predicted,

@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Owned, U2};
+use nalgebra::{DVector, Dyn, Owned, U2};
 use rayon::prelude::*;
 use serde::Serialize;
 use tintlab_measure::{fit_range::line_fit, BandMeasurement, Measurement, ReflectanceConvention};
@@ -52,9 +52,21 @@ pub fn sigma_t_from_slope(slope_per_mm: f64, albedo: f64) -> f64 {
 }
 
 /// The paper's initial-guess loop (section 6.2). Returns (albedo, sigma_t in 1/mm).
-pub fn initial_guess(model: &dyn ForwardModel, band: &BandMeasurement, convention: ReflectanceConvention, thickness_mm: Option<f64>, eta: f64) -> Result<(f64, f64)> {
-    let (r, v) = band.profile.points_in(band.fit_range.r0_mm, band.fit_range.r1_mm);
-    let ln_rr: Vec<f64> = r.iter().zip(&v).map(|(r, v)| (r * v.max(1e-300)).ln()).collect();
+pub fn initial_guess(
+    model: &dyn ForwardModel,
+    band: &BandMeasurement,
+    convention: ReflectanceConvention,
+    thickness_mm: Option<f64>,
+    eta: f64,
+) -> Result<(f64, f64)> {
+    let (r, v) = band
+        .profile
+        .points_in(band.fit_range.r0_mm, band.fit_range.r1_mm);
+    let ln_rr: Vec<f64> = r
+        .iter()
+        .zip(&v)
+        .map(|(r, v)| (r * v.max(1e-300)).ln())
+        .collect();
     let (_, slope) = line_fit(&r, &ln_rr, &vec![1.0; r.len()]);
     let slope = if slope < 0.0 { slope } else { -0.1 };
     let mut albedo = model.invert_albedo(band.reflectance, None, eta, convention)?;
@@ -89,12 +101,30 @@ fn logistic(y: f64) -> f64 {
 }
 
 impl<'a> SampleBandProblem<'a> {
-    pub fn new(model: &'a dyn ForwardModel, target: &'a BandTarget, thickness_mm: Option<f64>, eta: f64, albedo: f64, sigma_t_per_mm: f64) -> Self {
+    pub fn new(
+        model: &'a dyn ForwardModel,
+        target: &'a BandTarget,
+        thickness_mm: Option<f64>,
+        eta: f64,
+        albedo: f64,
+        sigma_t_per_mm: f64,
+    ) -> Self {
         let a = albedo.clamp(1e-9, 1.0 - 1e-12);
-        SampleBandProblem { model, target, thickness_mm, eta, y: nalgebra::Vector2::new((a / (1.0 - a)).ln(), sigma_t_per_mm.ln()) }
+        SampleBandProblem {
+            model,
+            target,
+            thickness_mm,
+            eta,
+            y: nalgebra::Vector2::new((a / (1.0 - a)).ln(), sigma_t_per_mm.ln()),
+        }
     }
     pub fn slab(&self) -> SlabBand {
-        SlabBand { albedo: logistic(self.y[0]), sigma_t_per_mm: self.y[1].exp(), thickness_mm: self.thickness_mm, eta: self.eta }
+        SlabBand {
+            albedo: logistic(self.y[0]),
+            sigma_t_per_mm: self.y[1].exp(),
+            thickness_mm: self.thickness_mm,
+            eta: self.eta,
+        }
     }
 }
 
@@ -110,7 +140,9 @@ impl LeastSquaresProblem<f64, Dyn, U2> for SampleBandProblem<'_> {
         self.y
     }
     fn residuals(&self) -> Option<DVector<f64>> {
-        band_residuals(self.model, self.target, &self.slab()).ok().map(DVector::from_vec)
+        band_residuals(self.model, self.target, &self.slab())
+            .ok()
+            .map(DVector::from_vec)
     }
     fn jacobian(&self) -> Option<nalgebra::OMatrix<f64, Dyn, U2>> {
         let s = self.slab();
@@ -118,23 +150,45 @@ impl LeastSquaresProblem<f64, Dyn, U2> for SampleBandProblem<'_> {
         let n = d_a.len();
         // Chain rule: d albedo / d y0 = a (1 - a), d sigma_t / d y1 = sigma_t.
         let ja = s.albedo * (1.0 - s.albedo);
-        Some(nalgebra::OMatrix::<f64, Dyn, U2>::from_fn(n, |i, j| if j == 0 { d_a[i] * ja } else { d_s[i] * s.sigma_t_per_mm }))
+        Some(nalgebra::OMatrix::<f64, Dyn, U2>::from_fn(n, |i, j| {
+            if j == 0 {
+                d_a[i] * ja
+            } else {
+                d_s[i] * s.sigma_t_per_mm
+            }
+        }))
     }
 }
 
 /// Fit one band: initial guess, then LM on eq. 7.
-pub fn fit_band(model: &dyn ForwardModel, band: &BandMeasurement, convention: ReflectanceConvention, thickness_mm: Option<f64>, eta: f64) -> Result<BandFit> {
+pub fn fit_band(
+    model: &dyn ForwardModel,
+    band: &BandMeasurement,
+    convention: ReflectanceConvention,
+    thickness_mm: Option<f64>,
+    eta: f64,
+) -> Result<BandFit> {
     let target = BandTarget::from_band(band, convention)?;
     let (a0, s0) = initial_guess(model, band, convention, thickness_mm, eta)?;
     fit_band_from(model, &target, thickness_mm, eta, a0, s0)
 }
 
 /// LM on eq. 7 from a given start.
-pub fn fit_band_from(model: &dyn ForwardModel, target: &BandTarget, thickness_mm: Option<f64>, eta: f64, albedo0: f64, sigma_t0: f64) -> Result<BandFit> {
+pub fn fit_band_from(
+    model: &dyn ForwardModel,
+    target: &BandTarget,
+    thickness_mm: Option<f64>,
+    eta: f64,
+    albedo0: f64,
+    sigma_t0: f64,
+) -> Result<BandFit> {
     let problem = SampleBandProblem::new(model, target, thickness_mm, eta, albedo0, sigma_t0);
     let start = problem.slab();
     let start_d = target.distance_of(model, &start)?;
-    let (problem, report) = LevenbergMarquardt::new().with_xtol(1e-10).with_ftol(1e-12).minimize(problem);
+    let (problem, report) = LevenbergMarquardt::new()
+        .with_xtol(1e-10)
+        .with_ftol(1e-12)
+        .minimize(problem);
     let mut slab = problem.slab();
     let mut d = target.distance_of(model, &slab);
     // LM may stop on an invalid point (the crate reports it): keep the better of start and end.
@@ -155,11 +209,16 @@ pub fn fit_band_from(model: &dyn ForwardModel, target: &BandTarget, thickness_mm
 }
 
 /// Every band of a measurement (in parallel).
-pub fn fit_measurement(model: &dyn ForwardModel, m: &Measurement) -> Result<BTreeMap<Band, BandFit>> {
+pub fn fit_measurement(
+    model: &dyn ForwardModel,
+    m: &Measurement,
+) -> Result<BTreeMap<Band, BandFit>> {
     let fits: Vec<Result<(Band, BandFit)>> = BANDS
         .par_iter()
         .map(|&b| {
-            let band = m.bands.get(&b).ok_or_else(|| FitError::Invalid(format!("measurement '{}' has no {b} band", m.name)))?;
+            let band = m.bands.get(&b).ok_or_else(|| {
+                FitError::Invalid(format!("measurement '{}' has no {b} band", m.name))
+            })?;
             fit_band(model, band, m.reflectance_convention, m.thickness_mm, m.eta)
                 .map(|f| (b, f))
                 .map_err(|e| FitError::Solver(format!("{} band {b}: {e}", m.name)))
@@ -208,14 +267,6 @@ pub fn percentile(sorted: &[f64], q: f64) -> f64 {
     }
 }
 
-/// Unused helper kept for symmetry with the bounded problems: dense Jacobian of one band in
-/// (albedo, sigma_t) directly.
-pub fn band_jacobian_matrix(model: &dyn ForwardModel, target: &BandTarget, slab: &SlabBand) -> Result<(DVector<f64>, DMatrix<f64>)> {
-    let (r, d_a, d_s) = band_residuals_and_jacobian(model, target, slab)?;
-    let n = r.len();
-    Ok((DVector::from_vec(r), DMatrix::from_fn(n, 2, |i, j| if j == 0 { d_a[i] } else { d_s[i] })))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -227,8 +278,15 @@ mod tests {
         let z = confidences(&d);
         for (i, zi) in z.iter().enumerate() {
             let dm = d[i];
-            let expected = if dm <= 7.0 { 1.0 } else { 5.0 / (dm - 7.0 + 5.0) };
-            assert!((zi - expected).abs() < 1e-12, "d {dm}: z {zi} vs {expected}");
+            let expected = if dm <= 7.0 {
+                1.0
+            } else {
+                5.0 / (dm - 7.0 + 5.0)
+            };
+            assert!(
+                (zi - expected).abs() < 1e-12,
+                "d {dm}: z {zi} vs {expected}"
+            );
         }
         assert!((z[8] - 5.0 / 7.0).abs() < 1e-12);
     }

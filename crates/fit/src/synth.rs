@@ -14,7 +14,10 @@ use std::collections::BTreeMap;
 
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use tintlab_measure::{auto_fit_range, BandMeasurement, FitRangeOptions, Measurement, Profile, Provenance, Quality, ReflectanceConvention};
+use tintlab_measure::{
+    auto_fit_range, BandMeasurement, FitRangeOptions, Measurement, Profile, Provenance, Quality,
+    ReflectanceConvention,
+};
 use tintlab_model::{MixCoefficients, BANDS};
 use tintlab_optics::monte_carlo::{simulate, ProfileGrid, Settings, Slab, Source};
 
@@ -70,16 +73,37 @@ pub struct McBand {
 
 /// Run the two Monte Carlo simulations of one band. `seed` keys both runs: two slabs simulated
 /// with the same seed share random numbers, so their *difference* is much less noisy.
-pub fn mc_band(slab: &SlabBand, spec: &MeasureSpec, seed: u64, with_profile: bool) -> Result<McBand> {
-    let mc_slab = Slab::new(slab.albedo, slab.sigma_t_per_mm, slab.thickness_mm.unwrap_or(f64::INFINITY)).with_n_slab(slab.eta);
-    let dev = simulate(&mc_slab, Source::Device45, &Settings::new(spec.reflectance_photons, seed))?;
-    let device = dev.device.ok_or_else(|| FitError::Model("the Monte Carlo returned no device reflectance".into()))?;
+pub fn mc_band(
+    slab: &SlabBand,
+    spec: &MeasureSpec,
+    seed: u64,
+    with_profile: bool,
+) -> Result<McBand> {
+    let mc_slab = Slab::new(
+        slab.albedo,
+        slab.sigma_t_per_mm,
+        slab.thickness_mm.unwrap_or(f64::INFINITY),
+    )
+    .with_n_slab(slab.eta);
+    let dev = simulate(
+        &mc_slab,
+        Source::Device45,
+        &Settings::new(spec.reflectance_photons, seed),
+    )?;
+    let device = dev
+        .device
+        .ok_or_else(|| FitError::Model("the Monte Carlo returned no device reflectance".into()))?;
     let (mut r_mm, mut value, mut std_error) = (Vec::new(), Vec::new(), Vec::new());
     if with_profile {
         let mut s = Settings::new(spec.profile_photons, seed ^ 0x5EED_9A0F);
-        s.profile = Some(ProfileGrid { dr_mm: spec.dr_mm, r_max_mm: spec.r_max_mm });
+        s.profile = Some(ProfileGrid {
+            dr_mm: spec.dr_mm,
+            r_max_mm: spec.r_max_mm,
+        });
         let prof = simulate(&mc_slab, Source::NormalPencil, &s)?;
-        let p = prof.profile.ok_or_else(|| FitError::Model("the Monte Carlo returned no profile".into()))?;
+        let p = prof
+            .profile
+            .ok_or_else(|| FitError::Model("the Monte Carlo returned no profile".into()))?;
         for i in 0..p.r_mm.len() {
             if p.r_mm[i] >= spec.r_min_mm {
                 r_mm.push(p.r_mm[i]);
@@ -88,11 +112,24 @@ pub fn mc_band(slab: &SlabBand, spec: &MeasureSpec, seed: u64, with_profile: boo
             }
         }
     }
-    Ok(McBand { reflectance: device.reflectance.value, reflectance_std_error: device.reflectance.std_error, r_mm, value, std_error })
+    Ok(McBand {
+        reflectance: device.reflectance.value,
+        reflectance_std_error: device.reflectance.std_error,
+        r_mm,
+        value,
+        std_error,
+    })
 }
 
 /// Turn noise-free band data into a measured band: add noise, choose the fit range.
-fn measured_band(reflectance: f64, r_mm: Vec<f64>, mut value: Vec<f64>, mut std_error: Vec<f64>, spec: &MeasureSpec, rng: &mut Xoshiro256PlusPlus) -> Result<BandMeasurement> {
+fn measured_band(
+    reflectance: f64,
+    r_mm: Vec<f64>,
+    mut value: Vec<f64>,
+    mut std_error: Vec<f64>,
+    spec: &MeasureSpec,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<BandMeasurement> {
     let rho = (reflectance * (1.0 + spec.reflectance_noise_rel * gauss(rng))).max(0.0);
     for i in 0..value.len() {
         if spec.profile_noise_rel > 0.0 {
@@ -100,7 +137,11 @@ fn measured_band(reflectance: f64, r_mm: Vec<f64>, mut value: Vec<f64>, mut std_
         }
         std_error[i] = (std_error[i].powi(2) + (spec.profile_noise_rel * value[i]).powi(2)).sqrt();
     }
-    let profile = Profile { r_mm, value, std_error: Some(std_error) };
+    let profile = Profile {
+        r_mm,
+        value,
+        std_error: Some(std_error),
+    };
     profile.validate()?;
     let search = auto_fit_range(&profile, &FitRangeOptions::default())?;
     let mut quality = Quality::default();
@@ -118,7 +159,9 @@ fn measured_band(reflectance: f64, r_mm: Vec<f64>, mut value: Vec<f64>, mut std_
 
 /// Per-band slabs of a mixture.
 pub fn slabs_of(mix: &MixCoefficients, thickness_mm: Option<f64>, eta: f64) -> Vec<SlabBand> {
-    (0..mix.sigma_s.len()).map(|b| SlabBand::from_coefficients(mix.sigma_s[b], mix.sigma_a[b], thickness_mm, eta)).collect()
+    (0..mix.sigma_s.len())
+        .map(|b| SlabBand::from_coefficients(mix.sigma_s[b], mix.sigma_a[b], thickness_mm, eta))
+        .collect()
 }
 
 /// Measure a mixture by Monte Carlo (all five bands).
@@ -126,19 +169,50 @@ pub fn measure_by_mc(name: &str, slabs: &[SlabBand], spec: &MeasureSpec) -> Resu
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(spec.seed ^ 0xA11C_E5ED);
     let mut bands = BTreeMap::new();
     for (b, band) in BANDS.iter().enumerate() {
-        let mc = mc_band(&slabs[b], spec, spec.seed.wrapping_mul(7919).wrapping_add(b as u64), true)?;
-        let mut m = measured_band(mc.reflectance, mc.r_mm, mc.value, mc.std_error, spec, &mut rng)?;
-        m.reflectance_std_error = Some((mc.reflectance_std_error.powi(2) + (spec.reflectance_noise_rel * m.reflectance).powi(2)).sqrt());
+        let mc = mc_band(
+            &slabs[b],
+            spec,
+            spec.seed.wrapping_mul(7919).wrapping_add(b as u64),
+            true,
+        )?;
+        let mut m = measured_band(
+            mc.reflectance,
+            mc.r_mm,
+            mc.value,
+            mc.std_error,
+            spec,
+            &mut rng,
+        )?;
+        m.reflectance_std_error = Some(
+            (mc.reflectance_std_error.powi(2)
+                + (spec.reflectance_noise_rel * m.reflectance).powi(2))
+            .sqrt(),
+        );
         bands.insert(*band, m);
     }
-    finish(name, slabs, bands, format!("Monte Carlo (tintlab-optics), {} + {} photons per band, seed {}", spec.reflectance_photons, spec.profile_photons, spec.seed))
+    finish(
+        name,
+        slabs,
+        bands,
+        format!(
+            "Monte Carlo (tintlab-optics), {} + {} photons per band, seed {}",
+            spec.reflectance_photons, spec.profile_photons, spec.seed
+        ),
+    )
 }
 
 /// Measure a mixture with a forward model (a model-consistent synthetic world).
-pub fn measure_by_model(name: &str, slabs: &[SlabBand], model: &dyn ForwardModel, spec: &MeasureSpec) -> Result<Measurement> {
+pub fn measure_by_model(
+    name: &str,
+    slabs: &[SlabBand],
+    model: &dyn ForwardModel,
+    spec: &MeasureSpec,
+) -> Result<Measurement> {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(spec.seed ^ 0xA11C_E5ED);
     let n = ((spec.r_max_mm - spec.r_min_mm) / spec.dr_mm).floor() as usize + 1;
-    let r: Vec<f64> = (0..n).map(|i| spec.r_min_mm + spec.dr_mm * i as f64).collect();
+    let r: Vec<f64> = (0..n)
+        .map(|i| spec.r_min_mm + spec.dr_mm * i as f64)
+        .collect();
     let mut bands = BTreeMap::new();
     for (b, band) in BANDS.iter().enumerate() {
         let p = model.predict(&slabs[b], ReflectanceConvention::Device45_0, &r)?;
@@ -146,13 +220,30 @@ pub fn measure_by_model(name: &str, slabs: &[SlabBand], model: &dyn ForwardModel
         let floor = p.profile[0] * 1e-6;
         let keep = p.profile.iter().take_while(|v| **v > floor).count().max(3);
         let se = vec![0.0; keep];
-        let m = measured_band(p.reflectance, r[..keep].to_vec(), p.profile[..keep].to_vec(), se, spec, &mut rng)?;
+        let m = measured_band(
+            p.reflectance,
+            r[..keep].to_vec(),
+            p.profile[..keep].to_vec(),
+            se,
+            spec,
+            &mut rng,
+        )?;
         bands.insert(*band, m);
     }
-    finish(name, slabs, bands, format!("forward model {}, seed {}", model.name(), spec.seed))
+    finish(
+        name,
+        slabs,
+        bands,
+        format!("forward model {}, seed {}", model.name(), spec.seed),
+    )
 }
 
-fn finish(name: &str, slabs: &[SlabBand], bands: BTreeMap<tintlab_model::Band, BandMeasurement>, how: String) -> Result<Measurement> {
+fn finish(
+    name: &str,
+    slabs: &[SlabBand],
+    bands: BTreeMap<tintlab_model::Band, BandMeasurement>,
+    how: String,
+) -> Result<Measurement> {
     let m = Measurement {
         format_version: tintlab_measure::measurement::FORMAT_VERSION,
         name: name.to_string(),
@@ -160,7 +251,10 @@ fn finish(name: &str, slabs: &[SlabBand], bands: BTreeMap<tintlab_model::Band, B
         eta: slabs[0].eta,
         reflectance_convention: ReflectanceConvention::Device45_0,
         bands,
-        provenance: Provenance { importer: Some(format!("tintlab-fit synthetic: {how}")), ..Provenance::default() },
+        provenance: Provenance {
+            importer: Some(format!("tintlab-fit synthetic: {how}")),
+            ..Provenance::default()
+        },
     };
     m.validate()?;
     Ok(m)

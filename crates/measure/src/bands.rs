@@ -43,7 +43,8 @@ pub struct BandSet {
 
 impl BandSet {
     pub fn shipped() -> BandSet {
-        Self::from_json_str(SHIPPED_BANDS_JSON).expect("data/bands.json is valid (checked by a test)")
+        Self::from_json_str(SHIPPED_BANDS_JSON)
+            .expect("data/bands.json is valid (checked by a test)")
     }
 
     pub fn read(path: &Path) -> Result<BandSet> {
@@ -51,7 +52,8 @@ impl BandSet {
     }
 
     pub fn from_json_str(text: &str) -> Result<BandSet> {
-        let set: BandSet = serde_json::from_str(text).map_err(|e| MeasureError::Invalid(format!("not a valid band definition file: {e}")))?;
+        let set: BandSet = serde_json::from_str(text)
+            .map_err(|e| MeasureError::Invalid(format!("not a valid band definition file: {e}")))?;
         set.validate()?;
         Ok(set)
     }
@@ -60,25 +62,36 @@ impl BandSet {
         for band in BANDS {
             let n = self.bands.iter().filter(|d| d.name == band).count();
             if n != 1 {
-                return Err(MeasureError::Invalid(format!("band {band} is defined {n} times; define each of the five bands once")));
+                return Err(MeasureError::Invalid(format!(
+                    "band {band} is defined {n} times; define each of the five bands once"
+                )));
             }
         }
         for d in &self.bands {
-            if !(d.peak_nm.is_finite() && d.peak_nm > 200.0 && d.peak_nm < 2000.0 && d.fwhm_nm.is_finite() && d.fwhm_nm > 0.0) {
+            if !(d.peak_nm.is_finite()
+                && d.peak_nm > 200.0
+                && d.peak_nm < 2000.0
+                && d.fwhm_nm.is_finite()
+                && d.fwhm_nm > 0.0)
+            {
                 return Err(MeasureError::Invalid(format!(
                     "band {}: peak {} nm / FWHM {} nm are not plausible (peak 200-2000 nm, FWHM > 0)",
                     d.name, d.peak_nm, d.fwhm_nm
                 )));
             }
             if let Some(s) = &d.spectrum {
-                check_curve(&s.wavelength_nm, &s.relative_power, "LED spectrum").map_err(|e| MeasureError::Invalid(format!("band {}: {e}", d.name)))?;
+                check_curve(&s.wavelength_nm, &s.relative_power, "LED spectrum")
+                    .map_err(|e| MeasureError::Invalid(format!("band {}: {e}", d.name)))?;
             }
         }
         Ok(())
     }
 
     pub fn get(&self, band: Band) -> &BandDefinition {
-        self.bands.iter().find(|d| d.name == band).expect("validated: every band is defined")
+        self.bands
+            .iter()
+            .find(|d| d.name == band)
+            .expect("validated: every band is defined")
     }
 
     /// Per-band reflectance (in `BANDS` order) of a spectrum given as (wavelength nm, reflectance).
@@ -90,14 +103,20 @@ impl BandSet {
             let d = self.get(band);
             // The band's support: the measured LED spectrum's range, or peak +- 3 sigma.
             let (s_lo, s_hi) = match &d.spectrum {
-                Some(s) => (s.wavelength_nm[0], s.wavelength_nm[s.wavelength_nm.len() - 1]),
+                Some(s) => (
+                    s.wavelength_nm[0],
+                    s.wavelength_nm[s.wavelength_nm.len() - 1],
+                ),
                 None => {
                     let sigma = d.fwhm_nm / (8.0 * 2f64.ln()).sqrt();
                     (d.peak_nm - 3.0 * sigma, d.peak_nm + 3.0 * sigma)
                 }
             };
             // Demand the spectrum cover the band's core (peak +- one FWHM, ~98 % of its power).
-            let (need_lo, need_hi) = (s_lo.max(d.peak_nm - d.fwhm_nm), s_hi.min(d.peak_nm + d.fwhm_nm));
+            let (need_lo, need_hi) = (
+                s_lo.max(d.peak_nm - d.fwhm_nm),
+                s_hi.min(d.peak_nm + d.fwhm_nm),
+            );
             if w_lo > need_lo + 1e-9 || w_hi < need_hi - 1e-9 {
                 return Err(MeasureError::Invalid(format!(
                     "the spectrum covers {w_lo}-{w_hi} nm but band {band} (peak {} nm, FWHM {} nm) needs at least {need_lo:.0}-{need_hi:.0} nm; measure a wider range",
@@ -116,7 +135,9 @@ impl BandSet {
                 den += wk * s;
             }
             if den <= 0.0 {
-                return Err(MeasureError::Invalid(format!("band {band}: the LED spectrum has no power inside the measured range")));
+                return Err(MeasureError::Invalid(format!(
+                    "band {band}: the LED spectrum has no power inside the measured range"
+                )));
             }
             out[band.index()] = num / den;
         }
@@ -149,11 +170,15 @@ fn interp(x: &[f64], y: &[f64], at: f64) -> f64 {
 
 fn check_curve(x: &[f64], y: &[f64], what: &str) -> Result<()> {
     if x.len() != y.len() || x.len() < 2 {
-        return Err(MeasureError::Invalid(format!("{what} needs at least two (wavelength, value) pairs of equal length")));
+        return Err(MeasureError::Invalid(format!(
+            "{what} needs at least two (wavelength, value) pairs of equal length"
+        )));
     }
     for i in 0..x.len() {
         if !x[i].is_finite() || !y[i].is_finite() {
-            return Err(MeasureError::Invalid(format!("{what}: entry {i} is not a finite number")));
+            return Err(MeasureError::Invalid(format!(
+                "{what}: entry {i} is not a finite number"
+            )));
         }
         if i > 0 && x[i] <= x[i - 1] {
             return Err(MeasureError::Invalid(format!(
@@ -187,7 +212,11 @@ mod tests {
         let got = set.integrate(&wl, &lin).unwrap();
         for b in BANDS {
             let want = 0.1 + 0.001 * (set.get(b).peak_nm - 380.0);
-            assert!((got[b.index()] - want).abs() < 1e-6, "{b}: {} vs {want}", got[b.index()]);
+            assert!(
+                (got[b.index()] - want).abs() < 1e-6,
+                "{b}: {} vs {want}",
+                got[b.index()]
+            );
         }
     }
 
@@ -203,7 +232,13 @@ mod tests {
     #[test]
     fn too_narrow_spectra_are_refused() {
         let set = BandSet::shipped();
-        let err = set.integrate(&[480.0, 700.0], &[0.5, 0.5]).unwrap_err().to_string();
-        assert!(err.contains("band blue") && err.contains("measure a wider range"), "{err}");
+        let err = set
+            .integrate(&[480.0, 700.0], &[0.5, 0.5])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("band blue") && err.contains("measure a wider range"),
+            "{err}"
+        );
     }
 }

@@ -20,7 +20,10 @@ use crate::fit_range::{auto_fit_range, FitRange, FitRangeOptions};
 use crate::hdr::merge_stack;
 use crate::image::{read_exr, read_frame, write_exr, Image, Rect};
 use crate::manifest::{CaptureManifest, Geometry, ImageSource, ScanDirection, ValidManifest};
-use crate::measurement::{BandMeasurement, Measurement, Profile, Provenance, Quality, ReflectanceConvention, SourceFile, FORMAT_VERSION};
+use crate::measurement::{
+    BandMeasurement, Measurement, Profile, Provenance, Quality, ReflectanceConvention, SourceFile,
+    FORMAT_VERSION,
+};
 
 /// Choices of an import that are not part of the capture itself.
 #[derive(Debug, Clone)]
@@ -38,7 +41,13 @@ pub struct ImportOptions {
 
 impl Default for ImportOptions {
     fn default() -> Self {
-        ImportOptions { hdr_dir: None, fit: FitRangeOptions::default(), fit_overrides: BTreeMap::new(), noise_floor_snr: 2.0, hash_sources: true }
+        ImportOptions {
+            hdr_dir: None,
+            fit: FitRangeOptions::default(),
+            fit_overrides: BTreeMap::new(),
+            noise_floor_snr: 3.0,
+            hash_sources: true,
+        }
     }
 }
 
@@ -67,11 +76,20 @@ struct Loaded {
     label: String,
 }
 
-fn load_source(m: &ValidManifest, src: &ImageSource, label: &str, opts: &ImportOptions) -> Result<Loaded> {
+fn load_source(
+    m: &ValidManifest,
+    src: &ImageSource,
+    label: &str,
+    opts: &ImportOptions,
+) -> Result<Loaded> {
     match src {
         ImageSource::Exr(f) => {
             let path = m.resolve(f);
-            Ok(Loaded { image: read_exr(&path)?, files: vec![path], label: label.to_string() })
+            Ok(Loaded {
+                image: read_exr(&path)?,
+                files: vec![path],
+                label: label.to_string(),
+            })
         }
         ImageSource::Stack { frames } => {
             let mut loaded = Vec::with_capacity(frames.len());
@@ -81,12 +99,17 @@ fn load_source(m: &ValidManifest, src: &ImageSource, label: &str, opts: &ImportO
                 loaded.push((read_frame(&path)?, f.exposure_s));
                 files.push(path);
             }
-            let image = merge_stack(&loaded, &m.manifest.camera).map_err(|e| e.in_file(&files[0]))?;
+            let image =
+                merge_stack(&loaded, &m.manifest.camera).map_err(|e| e.in_file(&files[0]))?;
             if let Some(dir) = &opts.hdr_dir {
                 std::fs::create_dir_all(dir).map_err(|e| MeasureError::io(dir, e))?;
                 write_exr(&dir.join(format!("{label}.exr")), &image)?;
             }
-            Ok(Loaded { image, files, label: label.to_string() })
+            Ok(Loaded {
+                image,
+                files,
+                label: label.to_string(),
+            })
         }
     }
 }
@@ -106,22 +129,45 @@ fn sha256_file(path: &Path) -> Result<String> {
 }
 
 /// Import the capture folder (or manifest file) at `path`.
-pub fn import_capture_path(path: &Path, opts: &ImportOptions) -> Result<(Measurement, BTreeMap<Band, BandDiagnostics>)> {
-    let manifest_path = if path.is_dir() { CaptureManifest::find_in(path)? } else { path.to_path_buf() };
+pub fn import_capture_path(
+    path: &Path,
+    opts: &ImportOptions,
+) -> Result<(Measurement, BTreeMap<Band, BandDiagnostics>)> {
+    let manifest_path = if path.is_dir() {
+        CaptureManifest::find_in(path)?
+    } else {
+        path.to_path_buf()
+    };
     let m = CaptureManifest::read(&manifest_path)?;
     import_capture(&m, opts)
 }
 
 /// Run the whole pipeline on a validated manifest.
-pub fn import_capture(m: &ValidManifest, opts: &ImportOptions) -> Result<(Measurement, BTreeMap<Band, BandDiagnostics>)> {
+pub fn import_capture(
+    m: &ValidManifest,
+    opts: &ImportOptions,
+) -> Result<(Measurement, BTreeMap<Band, BandDiagnostics>)> {
     // Load the 15 images in parallel; the import is dominated by reading them.
-    let jobs: Vec<(Band, usize)> = BANDS.iter().flat_map(|b| (0..3).map(move |k| (*b, k))).collect();
+    let jobs: Vec<(Band, usize)> = BANDS
+        .iter()
+        .flat_map(|b| (0..3).map(move |k| (*b, k)))
+        .collect();
     let loaded: Vec<Result<Loaded>> = jobs
         .par_iter()
         .map(|(b, k)| match k {
             0 => load_source(m, &m.bands[b].profile, &format!("{b}_profile"), opts),
-            1 => load_source(m, &m.bands[b].reflectance, &format!("{b}_reflectance"), opts),
-            _ => load_source(m, &m.calibration_images[b], &format!("calibration_{b}_reflectance"), opts),
+            1 => load_source(
+                m,
+                &m.bands[b].reflectance,
+                &format!("{b}_reflectance"),
+                opts,
+            ),
+            _ => load_source(
+                m,
+                &m.calibration_images[b],
+                &format!("calibration_{b}_reflectance"),
+                opts,
+            ),
         })
         .collect();
     let mut images: BTreeMap<(Band, usize), Loaded> = BTreeMap::new();
@@ -148,7 +194,8 @@ pub fn import_capture(m: &ValidManifest, opts: &ImportOptions) -> Result<(Measur
     check_geometry(g, w, h).map_err(|e| e.in_file(&m.path))?;
 
     let ft0 = 1.0 - tintlab_optics::fresnel::reflectance(1.0, m.eta, 1.0);
-    let ft45 = 1.0 - tintlab_optics::fresnel::reflectance(1.0, m.eta, std::f64::consts::FRAC_1_SQRT_2);
+    let ft45 =
+        1.0 - tintlab_optics::fresnel::reflectance(1.0, m.eta, std::f64::consts::FRAC_1_SQRT_2);
 
     let per_band: Vec<Result<(Band, BandMeasurement, BandDiagnostics)>> = BANDS
         .par_iter()
@@ -267,16 +314,28 @@ pub fn import_capture(m: &ValidManifest, opts: &ImportOptions) -> Result<(Measur
     let source_files: Vec<SourceFile> = if opts.hash_sources {
         files
             .par_iter()
-            .map(|p| Ok(SourceFile { path: p.display().to_string(), sha256: sha256_file(p)? }))
+            .map(|p| {
+                Ok(SourceFile {
+                    path: p.display().to_string(),
+                    sha256: sha256_file(p)?,
+                })
+            })
             .collect::<Result<Vec<_>>>()?
     } else {
         Vec::new()
     };
     let mut notes = Vec::new();
     if let Some(dir) = &opts.hdr_dir {
-        let merged: Vec<&str> = images.values().filter(|l| l.files.len() > 1 || crate::image::extension(&l.files[0]) != "exr").map(|l| l.label.as_str()).collect();
+        let merged: Vec<&str> = images
+            .values()
+            .filter(|l| l.files.len() > 1 || crate::image::extension(&l.files[0]) != "exr")
+            .map(|l| l.label.as_str())
+            .collect();
         if !merged.is_empty() {
-            notes.push(format!("exposure stacks merged to OpenEXR in {}", dir.display()));
+            notes.push(format!(
+                "exposure stacks merged to OpenEXR in {}",
+                dir.display()
+            ));
         }
     }
     notes.push("profile source: the fibre treated as a point at its centre (its 1 mm disk is not deconvolved)".into());
@@ -295,7 +354,10 @@ pub fn import_capture(m: &ValidManifest, opts: &ImportOptions) -> Result<(Measur
             operator: mf.operator.clone(),
             device_id: mf.device_id.clone(),
             calibration_id: mf.calibration.id.clone(),
-            importer: Some(format!("tintlab-measure {} capture import", env!("CARGO_PKG_VERSION"))),
+            importer: Some(format!(
+                "tintlab-measure {} capture import",
+                env!("CARGO_PKG_VERSION")
+            )),
             source_files,
             notes,
         },
@@ -305,7 +367,9 @@ pub fn import_capture(m: &ValidManifest, opts: &ImportOptions) -> Result<(Measur
 }
 
 fn patch(l: &Loaded, r: &Rect, what: &str) -> Result<crate::image::RegionStats> {
-    l.image.check_region(r, what).map_err(|e| e.in_file(&l.files[0]))?;
+    l.image
+        .check_region(r, what)
+        .map_err(|e| e.in_file(&l.files[0]))?;
     let sat = l.image.saturated_in(r);
     if sat > 0 {
         return Err(MeasureError::file(
@@ -319,7 +383,10 @@ fn patch(l: &Loaded, r: &Rect, what: &str) -> Result<crate::image::RegionStats> 
 /// Rows averaged for the scanline: `width` rows centred on `row` (an even width takes one
 /// more row below).
 fn scan_rows(g: &Geometry) -> (i64, i64) {
-    let row = g.scanline_row.map(|r| r as i64).unwrap_or(g.fibre_px[1].round() as i64);
+    let row = g
+        .scanline_row
+        .map(|r| r as i64)
+        .unwrap_or(g.fibre_px[1].round() as i64);
     let w = g.scanline_width_px as i64;
     let lo = row - (w - 1) / 2;
     (lo, lo + w - 1)
@@ -338,9 +405,12 @@ fn check_geometry(g: &Geometry, w: usize, h: usize) -> Result<()> {
             "the scanline (rows {lo} to {hi}) leaves the {h}-px-high image; fix geometry.scanline_row or scanline_width_px"
         )));
     }
-    for (what, r) in std::iter::once(("sample_patch".to_string(), &g.sample_patch))
-        .chain(g.reference_patches.iter().enumerate().map(|(k, r)| (format!("reference_patches[{k}]"), r)))
-    {
+    for (what, r) in std::iter::once(("sample_patch".to_string(), &g.sample_patch)).chain(
+        g.reference_patches
+            .iter()
+            .enumerate()
+            .map(|(k, r)| (format!("reference_patches[{k}]"), r)),
+    ) {
         if !r.fits(w, h) {
             return Err(MeasureError::Invalid(format!(
                 "geometry.{what} (x {}, y {}, {}x{} px) does not fit in the {w}x{h} px image",
@@ -363,7 +433,11 @@ pub struct ExtractedProfile {
 /// mean distance of the averaged pixels from the fibre centre. The profile ends at the image
 /// edge, at `max_r_mm`, or where the signal falls below `noise_floor_snr` standard errors for
 /// four columns in a row.
-pub fn extract_profile(img: &Image, g: &Geometry, noise_floor_snr: f64) -> Result<ExtractedProfile> {
+pub fn extract_profile(
+    img: &Image,
+    g: &Geometry,
+    noise_floor_snr: f64,
+) -> Result<ExtractedProfile> {
     check_geometry(g, img.width, img.height)?;
     let (lo, hi) = scan_rows(g);
     let [fx, fy] = g.fibre_px;
@@ -373,7 +447,8 @@ pub fn extract_profile(img: &Image, g: &Geometry, noise_floor_snr: f64) -> Resul
     };
     let saturated: std::collections::HashSet<usize> = img.saturated.iter().copied().collect();
     let nrows = (hi - lo + 1) as usize;
-    let (mut r_mm, mut value, mut se) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut r_mm, mut value, mut se): (Vec<f64>, Vec<f64>, Vec<f64>) =
+        (Vec::new(), Vec::new(), Vec::new());
     let mut saturated_columns = 0;
     for c in 0..img.width {
         let dx = (c as f64 - fx) * sign;
@@ -409,7 +484,11 @@ pub fn extract_profile(img: &Image, g: &Geometry, noise_floor_snr: f64) -> Resul
         let mean = s / n;
         r_mm.push(r);
         value.push(mean);
-        se.push(if nrows > 1 { (((s2 - s * mean) / (n - 1.0)).max(0.0) / n).sqrt() } else { 0.0 });
+        se.push(if nrows > 1 {
+            (((s2 - s * mean) / (n - 1.0)).max(0.0) / n).sqrt()
+        } else {
+            0.0
+        });
     }
     // Columns run away from the fibre, so r increases; for -x we walked towards it.
     if sign < 0.0 {
@@ -432,6 +511,17 @@ pub fn extract_profile(img: &Image, g: &Geometry, noise_floor_snr: f64) -> Resul
         value.truncate(i);
         se.truncate(i);
     }
+    // Isolated points at or below zero (noise around the floor) carry no shape information
+    // and have no logarithm: drop them.
+    let keep: Vec<bool> = value.iter().map(|v| *v > 0.0).collect();
+    let filt = |v: Vec<f64>| {
+        v.into_iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(x, _)| x)
+            .collect::<Vec<f64>>()
+    };
+    let (r_mm, value, se) = (filt(r_mm), filt(value), filt(se));
     if r_mm.len() < Profile::MIN_POINTS {
         return Err(MeasureError::Invalid(format!(
             "the profile has {} usable point(s) beyond {} mm from the fibre (image edge, clipping or noise floor); check geometry.fibre_px, scan_direction and the exposures",
@@ -439,7 +529,15 @@ pub fn extract_profile(img: &Image, g: &Geometry, noise_floor_snr: f64) -> Resul
             g.first_usable_mm
         )));
     }
-    let profile = Profile { r_mm, value, std_error: if has_se { Some(se) } else { None } };
+    let profile = Profile {
+        r_mm,
+        value,
+        std_error: if has_se { Some(se) } else { None },
+    };
     profile.validate()?;
-    Ok(ExtractedProfile { profile, saturated_columns, noise_floor_mm })
+    Ok(ExtractedProfile {
+        profile,
+        saturated_columns,
+        noise_floor_mm,
+    })
 }

@@ -9,7 +9,10 @@ use thiserror::Error;
 pub enum MeasureError {
     /// The file could not be opened, read or written at all.
     #[error("cannot access {path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     /// The file was read but its content is wrong; `message` says what and what to do.
     #[error("{path}: {message}")]
     File { path: PathBuf, message: String },
@@ -24,10 +27,16 @@ pub type Result<T, E = MeasureError> = std::result::Result<T, E>;
 
 impl MeasureError {
     pub fn file(path: impl AsRef<Path>, message: impl Into<String>) -> Self {
-        MeasureError::File { path: path.as_ref().to_path_buf(), message: message.into() }
+        MeasureError::File {
+            path: path.as_ref().to_path_buf(),
+            message: message.into(),
+        }
     }
     pub fn io(path: impl AsRef<Path>, source: std::io::Error) -> Self {
-        MeasureError::Io { path: path.as_ref().to_path_buf(), source }
+        MeasureError::Io {
+            path: path.as_ref().to_path_buf(),
+            source,
+        }
     }
     /// Re-attach an error that was raised without a file to the file it came from.
     pub fn in_file(self, path: impl AsRef<Path>) -> Self {

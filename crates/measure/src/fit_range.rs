@@ -38,7 +38,14 @@ pub struct FitRange {
 impl FitRange {
     /// A person's choice; checked against the profile by [`FitRange::validate_for`].
     pub fn manual(r0_mm: f64, r1_mm: f64) -> FitRange {
-        FitRange { r0_mm, r1_mm, source: FitRangeSource::Manual, tolerance: None, slope_per_mm: None, max_residual: None }
+        FitRange {
+            r0_mm,
+            r1_mm,
+            source: FitRangeSource::Manual,
+            tolerance: None,
+            slope_per_mm: None,
+            max_residual: None,
+        }
     }
 
     /// The range must be ordered, lie inside the profile, and hold at least three positive points.
@@ -89,7 +96,11 @@ pub struct FitRangeOptions {
 
 impl Default for FitRangeOptions {
     fn default() -> Self {
-        FitRangeOptions { tolerance: 0.05, noise_sigmas: 3.0, min_points: 8 }
+        FitRangeOptions {
+            tolerance: 0.05,
+            noise_sigmas: 3.0,
+            min_points: 8,
+        }
     }
 }
 
@@ -153,14 +164,36 @@ pub fn auto_fit_range(profile: &Profile, opts: &FitRangeOptions) -> Result<FitRa
         )));
     }
     let x: Vec<f64> = profile.r_mm.clone();
-    let y: Vec<f64> = (0..n).map(|i| if usable(i) { (profile.r_mm[i] * profile.value[i]).ln() } else { 0.0 }).collect();
-    let sigma_y: Vec<f64> = (0..n)
-        .map(|i| profile.std_error.as_ref().map_or(0.0, |se| if usable(i) { se[i] / profile.value[i] } else { 0.0 }))
+    let y: Vec<f64> = (0..n)
+        .map(|i| {
+            if usable(i) {
+                (profile.r_mm[i] * profile.value[i]).ln()
+            } else {
+                0.0
+            }
+        })
         .collect();
-    let allowed: Vec<f64> = sigma_y.iter().map(|s| opts.tolerance + opts.noise_sigmas * s).collect();
+    let sigma_y: Vec<f64> = (0..n)
+        .map(|i| {
+            profile.std_error.as_ref().map_or(0.0, |se| {
+                if usable(i) {
+                    se[i] / profile.value[i]
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
+    let allowed: Vec<f64> = sigma_y
+        .iter()
+        .map(|s| opts.tolerance + opts.noise_sigmas * s)
+        .collect();
     // The tolerance also acts as a model-error floor in the weights, so the precise points near
     // the fibre do not dictate the line alone.
-    let w: Vec<f64> = sigma_y.iter().map(|s| 1.0 / (opts.tolerance * opts.tolerance + s * s)).collect();
+    let w: Vec<f64> = sigma_y
+        .iter()
+        .map(|s| 1.0 / (opts.tolerance * opts.tolerance + s * s))
+        .collect();
     let min_points = opts.min_points.max(Profile::MIN_POINTS);
     let mut within = false;
     let (mut a, mut b);
@@ -185,7 +218,9 @@ pub fn auto_fit_range(profile: &Profile, opts: &FitRangeOptions) -> Result<FitRa
             hi -= 1;
         }
     }
-    let max_residual = (lo..hi).map(|i| (y[i] - a - b * x[i]).abs()).fold(0.0, f64::max);
+    let max_residual = (lo..hi)
+        .map(|i| (y[i] - a - b * x[i]).abs())
+        .fold(0.0, f64::max);
     Ok(FitRangeSearch {
         range: FitRange {
             r0_mm: x[lo],
@@ -207,7 +242,11 @@ mod tests {
     fn profile(f: impl Fn(f64) -> f64, r0: f64, dr: f64, n: usize) -> Profile {
         let r: Vec<f64> = (0..n).map(|i| r0 + dr * i as f64).collect();
         let value = r.iter().map(|&r| f(r)).collect();
-        Profile { r_mm: r, value, std_error: None }
+        Profile {
+            r_mm: r,
+            value,
+            std_error: None,
+        }
     }
 
     #[test]
@@ -224,7 +263,7 @@ mod tests {
     fn near_field_curvature_and_noise_floor_are_cut() {
         // A near-field excess decaying as exp(-3 r) (relative 0.5 at r = 0.9 mm, below 5 % from
         // about r = 1.6 mm) and a constant floor that dominates beyond r ~ 8 mm.
-        let f = |r: f64| (-1.0 * r).exp() / r * (1.0 + 7.4 * (-3.0 * r).exp()) + 2e-5;
+        let f = |r: f64| (-r).exp() / r * (1.0 + 7.4 * (-3.0 * r).exp()) + 2e-5;
         let p = profile(f, 0.9, 0.05, 260);
         let s = auto_fit_range(&p, &FitRangeOptions::default()).unwrap();
         assert!(s.within_tolerance);
@@ -232,7 +271,11 @@ mod tests {
         // r > 1.66; floor/signal < 0.05 at r < ~7.4.
         assert!(s.range.r0_mm > 1.2 && s.range.r0_mm < 2.2, "{:?}", s.range);
         assert!(s.range.r1_mm > 5.0 && s.range.r1_mm < 8.5, "{:?}", s.range);
-        assert!((s.range.slope_per_mm.unwrap() + 1.0).abs() < 0.05, "{:?}", s.range);
+        assert!(
+            (s.range.slope_per_mm.unwrap() + 1.0).abs() < 0.05,
+            "{:?}",
+            s.range
+        );
         s.range.validate_for(&p).unwrap();
     }
 
@@ -240,8 +283,20 @@ mod tests {
     fn manual_ranges_are_checked() {
         let p = profile(|r| (-r).exp(), 1.0, 0.1, 30);
         assert!(FitRange::manual(1.5, 3.0).validate_for(&p).is_ok());
-        assert!(FitRange::manual(3.0, 1.5).validate_for(&p).unwrap_err().to_string().contains("r0 < r1"));
-        assert!(FitRange::manual(0.2, 3.0).validate_for(&p).unwrap_err().to_string().contains("outside the profile"));
-        assert!(FitRange::manual(1.5, 1.55).validate_for(&p).unwrap_err().to_string().contains("holds 1 profile point"));
+        assert!(FitRange::manual(3.0, 1.5)
+            .validate_for(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("r0 < r1"));
+        assert!(FitRange::manual(0.2, 3.0)
+            .validate_for(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("outside the profile"));
+        assert!(FitRange::manual(1.5, 1.55)
+            .validate_for(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("holds 1 profile point"));
     }
 }

@@ -1,7 +1,9 @@
 //! HDR from an exposure stack, as the paper does it (section 5): "sum up the unclipped pixels
 //! from each image and divide by the total exposure time". Per pixel,
 //!
-//!     L = sum_f (DN_f - black) / sum_f t_f      over the frames f where DN_f < saturation,
+//! ```text
+//! L = sum_f (DN_f - black) / sum_f t_f      over the frames f where DN_f < saturation,
+//! ```
 //!
 //! which weights each frame by its exposure time, so the short, noisy exposures count little.
 //! A pixel clipped in every frame keeps the lower bound (saturation - black) / t_shortest and is
@@ -31,13 +33,21 @@ fn default_saturation() -> f64 {
 
 impl Default for CameraSettings {
     fn default() -> Self {
-        CameraSettings { black_level_dn: 0.0, saturation_dn: default_saturation() }
+        CameraSettings {
+            black_level_dn: 0.0,
+            saturation_dn: default_saturation(),
+        }
     }
 }
 
 impl CameraSettings {
     pub fn validate(&self) -> Result<()> {
-        if !(self.black_level_dn.is_finite() && self.saturation_dn.is_finite() && self.black_level_dn >= 0.0 && self.saturation_dn > self.black_level_dn && self.saturation_dn <= 65535.0) {
+        if !(self.black_level_dn.is_finite()
+            && self.saturation_dn.is_finite()
+            && self.black_level_dn >= 0.0
+            && self.saturation_dn > self.black_level_dn
+            && self.saturation_dn <= 65535.0)
+        {
             return Err(MeasureError::Invalid(format!(
                 "camera black_level_dn = {} and saturation_dn = {} are inconsistent; need 0 <= black < saturation <= 65535",
                 self.black_level_dn, self.saturation_dn
@@ -52,7 +62,9 @@ impl CameraSettings {
 pub fn merge_stack(frames: &[(Frame, f64)], camera: &CameraSettings) -> Result<Image> {
     camera.validate()?;
     let Some((first, _)) = frames.first() else {
-        return Err(MeasureError::Invalid("the exposure stack has no frames; list at least one frame with its exposure_s".into()));
+        return Err(MeasureError::Invalid(
+            "the exposure stack has no frames; list at least one frame with its exposure_s".into(),
+        ));
     };
     let (w, h) = (first.width, first.height);
     for (i, (f, t)) in frames.iter().enumerate() {
@@ -63,7 +75,9 @@ pub fn merge_stack(frames: &[(Frame, f64)], camera: &CameraSettings) -> Result<I
             )));
         }
         if !(t.is_finite() && *t > 0.0) {
-            return Err(MeasureError::Invalid(format!("frame {i} has exposure_s = {t}; give its exposure time in seconds (> 0)")));
+            return Err(MeasureError::Invalid(format!(
+                "frame {i} has exposure_s = {t}; give its exposure time in seconds (> 0)"
+            )));
         }
     }
     let t_min = frames.iter().map(|(_, t)| *t).fold(f64::INFINITY, f64::min);
@@ -93,7 +107,12 @@ pub fn merge_stack(frames: &[(Frame, f64)], camera: &CameraSettings) -> Result<I
             "every pixel is clipped in every frame (raw values >= saturation_dn {sat}); the stack is fully clipped: capture shorter exposures"
         )));
     }
-    Ok(Image { width: w, height: h, data, saturated })
+    Ok(Image {
+        width: w,
+        height: h,
+        data,
+        saturated,
+    })
 }
 
 #[cfg(test)]
@@ -102,11 +121,22 @@ mod tests {
 
     #[test]
     fn merge_is_sum_of_unclipped_over_their_time() {
-        let cam = CameraSettings { black_level_dn: 10.0, saturation_dn: 1000.0 };
+        let cam = CameraSettings {
+            black_level_dn: 10.0,
+            saturation_dn: 1000.0,
+        };
         // Pixel 0: 100 DN/s true; frames at 1 s and 4 s give 110 and 410: (100 + 400) / 5 = 100.
         // Pixel 1: 300 DN/s; the 4 s frame clips (1000): only the 1 s frame counts: 300.
-        let f1 = Frame { width: 2, height: 1, data: vec![110, 310] };
-        let f4 = Frame { width: 2, height: 1, data: vec![410, 1000] };
+        let f1 = Frame {
+            width: 2,
+            height: 1,
+            data: vec![110, 310],
+        };
+        let f4 = Frame {
+            width: 2,
+            height: 1,
+            data: vec![410, 1000],
+        };
         let img = merge_stack(&[(f1, 1.0), (f4, 4.0)], &cam).unwrap();
         assert_eq!(img.data, vec![100.0, 300.0]);
         assert!(img.saturated.is_empty());
@@ -114,16 +144,42 @@ mod tests {
 
     #[test]
     fn clipped_everywhere_is_flagged_and_a_fully_clipped_stack_refused() {
-        let cam = CameraSettings { black_level_dn: 0.0, saturation_dn: 1000.0 };
-        let f = |a: u16, b: u16| Frame { width: 2, height: 1, data: vec![a, b] };
+        let cam = CameraSettings {
+            black_level_dn: 0.0,
+            saturation_dn: 1000.0,
+        };
+        let f = |a: u16, b: u16| Frame {
+            width: 2,
+            height: 1,
+            data: vec![a, b],
+        };
         let img = merge_stack(&[(f(1000, 50), 0.5), (f(1000, 100), 1.0)], &cam).unwrap();
         assert_eq!(img.saturated, vec![0]);
         assert_eq!(img.data[0], 2000.0); // lower bound: saturation / shortest exposure
-        let err = merge_stack(&[(f(1000, 1000), 0.5), (f(1000, 1000), 1.0)], &cam).unwrap_err().to_string();
+        let err = merge_stack(&[(f(1000, 1000), 0.5), (f(1000, 1000), 1.0)], &cam)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("fully clipped"), "{err}");
-        let err = merge_stack(&[(f(1, 2), 0.5), (Frame { width: 1, height: 1, data: vec![0] }, 1.0)], &cam).unwrap_err().to_string();
+        let err = merge_stack(
+            &[
+                (f(1, 2), 0.5),
+                (
+                    Frame {
+                        width: 1,
+                        height: 1,
+                        data: vec![0],
+                    },
+                    1.0,
+                ),
+            ],
+            &cam,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(err.contains("frame 1 is 1x1 px"), "{err}");
-        let err = merge_stack(&[(f(1, 2), 0.0)], &cam).unwrap_err().to_string();
+        let err = merge_stack(&[(f(1, 2), 0.0)], &cam)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("exposure_s = 0"), "{err}");
     }
 }

@@ -21,7 +21,10 @@ pub struct Rect {
 
 impl Rect {
     pub fn fits(&self, width: usize, height: usize) -> bool {
-        self.width > 0 && self.height > 0 && self.x.checked_add(self.width).is_some_and(|e| e <= width) && self.y.checked_add(self.height).is_some_and(|e| e <= height)
+        self.width > 0
+            && self.height > 0
+            && self.x.checked_add(self.width).is_some_and(|e| e <= width)
+            && self.y.checked_add(self.height).is_some_and(|e| e <= height)
     }
     pub fn area(&self) -> usize {
         self.width * self.height
@@ -50,7 +53,12 @@ pub struct RegionStats {
 impl Image {
     pub fn new(width: usize, height: usize, data: Vec<f32>) -> Image {
         assert_eq!(data.len(), width * height, "image data length");
-        Image { width, height, data, saturated: Vec::new() }
+        Image {
+            width,
+            height,
+            data,
+            saturated: Vec::new(),
+        }
     }
 
     #[inline]
@@ -102,8 +110,16 @@ impl Image {
         }
         let n = rect.area() as f64;
         let mean = s / n;
-        let var = if n > 1.0 { ((s2 - s * mean) / (n - 1.0)).max(0.0) } else { 0.0 };
-        RegionStats { mean, std_error: (var / n).sqrt(), pixels: rect.area() }
+        let var = if n > 1.0 {
+            ((s2 - s * mean) / (n - 1.0)).max(0.0)
+        } else {
+            0.0
+        };
+        RegionStats {
+            mean,
+            std_error: (var / n).sqrt(),
+            pixels: rect.area(),
+        }
     }
 }
 
@@ -114,7 +130,10 @@ pub fn read_exr(path: &Path) -> Result<Image> {
     use exr::prelude::{read_first_flat_layer_from_file, FlatSamples};
     let image = read_first_flat_layer_from_file(path).map_err(|e| match e {
         exr::error::Error::Io(io) => MeasureError::io(path, io),
-        other => MeasureError::file(path, format!("not a readable OpenEXR image ({other}); export the HDR capture as OpenEXR")),
+        other => MeasureError::file(
+            path,
+            format!("not a readable OpenEXR image ({other}); export the HDR capture as OpenEXR"),
+        ),
     })?;
     let layer = &image.layer_data;
     let (w, h) = (layer.size.width(), layer.size.height());
@@ -136,7 +155,10 @@ pub fn read_exr(path: &Path) -> Result<Image> {
         other => other.values_as_f32().collect(),
     };
     if data.len() != w * h {
-        return Err(MeasureError::file(path, "channel size does not match the image size; the file is damaged"));
+        return Err(MeasureError::file(
+            path,
+            "channel size does not match the image size; the file is damaged",
+        ));
     }
     Ok(Image::new(w, h, data))
 }
@@ -144,7 +166,10 @@ pub fn read_exr(path: &Path) -> Result<Image> {
 /// Write a one-channel (`Y`, f32) OpenEXR file, uncompressed (the import is I/O-bound and these
 /// files are intermediate).
 pub fn write_exr(path: &Path, image: &Image) -> Result<()> {
-    use exr::prelude::{AnyChannel, AnyChannels, Encoding, FlatSamples, Layer, LayerAttributes, SmallVec, WritableImage};
+    use exr::prelude::{
+        AnyChannel, AnyChannels, Encoding, FlatSamples, Layer, LayerAttributes, SmallVec,
+        WritableImage,
+    };
     let channel = AnyChannel::new("Y", FlatSamples::F32(image.data.clone()));
     let layer = Layer::new(
         (image.width, image.height),
@@ -152,10 +177,13 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<()> {
         Encoding::UNCOMPRESSED,
         AnyChannels::sort(SmallVec::from_vec(vec![channel])),
     );
-    exr::prelude::Image::from_layer(layer).write().to_file(path).map_err(|e| match e {
-        exr::error::Error::Io(io) => MeasureError::io(path, io),
-        other => MeasureError::file(path, format!("cannot write OpenEXR: {other}")),
-    })
+    exr::prelude::Image::from_layer(layer)
+        .write()
+        .to_file(path)
+        .map_err(|e| match e {
+            exr::error::Error::Io(io) => MeasureError::io(path, io),
+            other => MeasureError::file(path, format!("cannot write OpenEXR: {other}")),
+        })
 }
 
 // ---- 16-bit frames ---------------------------------------------------------------------------
@@ -173,7 +201,10 @@ pub fn read_frame(path: &Path) -> Result<Frame> {
     match extension(path).as_str() {
         "png" => read_png16(path),
         "tif" | "tiff" => read_tiff16(path),
-        other => Err(MeasureError::file(path, format!("frames must be 16-bit PNG or TIFF (.png, .tif, .tiff), not '.{other}'"))),
+        other => Err(MeasureError::file(
+            path,
+            format!("frames must be 16-bit PNG or TIFF (.png, .tif, .tiff), not '.{other}'"),
+        )),
     }
 }
 
@@ -181,12 +212,18 @@ pub fn write_frame(path: &Path, frame: &Frame) -> Result<()> {
     match extension(path).as_str() {
         "png" => write_png16(path, frame),
         "tif" | "tiff" => write_tiff16(path, frame),
-        other => Err(MeasureError::file(path, format!("cannot write frames as '.{other}'; use .png or .tif"))),
+        other => Err(MeasureError::file(
+            path,
+            format!("cannot write frames as '.{other}'; use .png or .tif"),
+        )),
     }
 }
 
 pub(crate) fn extension(path: &Path) -> String {
-    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
 }
 
 fn read_png16(path: &Path) -> Result<Frame> {
@@ -194,7 +231,9 @@ fn read_png16(path: &Path) -> Result<Frame> {
     let bad = |m: String| MeasureError::file(path, m);
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
     decoder.set_transformations(png::Transformations::IDENTITY);
-    let mut reader = decoder.read_info().map_err(|e| bad(format!("not a readable PNG ({e})")))?;
+    let mut reader = decoder
+        .read_info()
+        .map_err(|e| bad(format!("not a readable PNG ({e})")))?;
     let info = reader.info();
     let (w, h) = (info.width as usize, info.height as usize);
     if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
@@ -204,17 +243,31 @@ fn read_png16(path: &Path) -> Result<Frame> {
         )));
     }
     let mut buf = vec![0u8; reader.output_buffer_size()];
-    reader.next_frame(&mut buf).map_err(|e| bad(format!("PNG data is damaged ({e})")))?;
+    reader
+        .next_frame(&mut buf)
+        .map_err(|e| bad(format!("PNG data is damaged ({e})")))?;
     if buf.len() < w * h * 2 {
         return Err(bad("PNG data is shorter than its size says".into()));
     }
-    let data = buf.chunks_exact(2).take(w * h).map(|b| u16::from_be_bytes([b[0], b[1]])).collect();
-    Ok(Frame { width: w, height: h, data })
+    let data = buf
+        .chunks_exact(2)
+        .take(w * h)
+        .map(|b| u16::from_be_bytes([b[0], b[1]]))
+        .collect();
+    Ok(Frame {
+        width: w,
+        height: h,
+        data,
+    })
 }
 
 fn write_png16(path: &Path, frame: &Frame) -> Result<()> {
     let file = std::fs::File::create(path).map_err(|e| MeasureError::io(path, e))?;
-    let mut enc = png::Encoder::new(BufWriter::new(file), frame.width as u32, frame.height as u32);
+    let mut enc = png::Encoder::new(
+        BufWriter::new(file),
+        frame.width as u32,
+        frame.height as u32,
+    );
     enc.set_color(png::ColorType::Grayscale);
     enc.set_depth(png::BitDepth::Sixteen);
     enc.set_compression(png::Compression::Fast);
@@ -229,15 +282,31 @@ fn read_tiff16(path: &Path) -> Result<Frame> {
     use tiff::decoder::{Decoder, DecodingResult};
     let file = std::fs::File::open(path).map_err(|e| MeasureError::io(path, e))?;
     let bad = |m: String| MeasureError::file(path, m);
-    let mut dec = Decoder::new(std::io::BufReader::new(file)).map_err(|e| bad(format!("not a readable TIFF ({e})")))?;
-    let (w, h) = dec.dimensions().map_err(|e| bad(format!("TIFF has no readable size ({e})")))?;
-    let ct = dec.colortype().map_err(|e| bad(format!("TIFF colour type unreadable ({e})")))?;
+    let mut dec = Decoder::new(std::io::BufReader::new(file))
+        .map_err(|e| bad(format!("not a readable TIFF ({e})")))?;
+    let (w, h) = dec
+        .dimensions()
+        .map_err(|e| bad(format!("TIFF has no readable size ({e})")))?;
+    let ct = dec
+        .colortype()
+        .map_err(|e| bad(format!("TIFF colour type unreadable ({e})")))?;
     if ct != tiff::ColorType::Gray(16) {
-        return Err(bad(format!("is a {ct:?} TIFF; camera frames must be 16-bit greyscale")));
+        return Err(bad(format!(
+            "is a {ct:?} TIFF; camera frames must be 16-bit greyscale"
+        )));
     }
-    match dec.read_image().map_err(|e| bad(format!("TIFF data is damaged ({e})")))? {
-        DecodingResult::U16(data) if data.len() == w as usize * h as usize => Ok(Frame { width: w as usize, height: h as usize, data }),
-        _ => Err(bad("TIFF pixel data does not match a 16-bit greyscale image of its size".into())),
+    match dec
+        .read_image()
+        .map_err(|e| bad(format!("TIFF data is damaged ({e})")))?
+    {
+        DecodingResult::U16(data) if data.len() == w as usize * h as usize => Ok(Frame {
+            width: w as usize,
+            height: h as usize,
+            data,
+        }),
+        _ => Err(bad(
+            "TIFF pixel data does not match a 16-bit greyscale image of its size".into(),
+        )),
     }
 }
 
@@ -245,7 +314,12 @@ fn write_tiff16(path: &Path, frame: &Frame) -> Result<()> {
     let file = std::fs::File::create(path).map_err(|e| MeasureError::io(path, e))?;
     let err = |e: tiff::TiffError| MeasureError::file(path, format!("cannot write TIFF: {e}"));
     let mut enc = tiff::encoder::TiffEncoder::new(BufWriter::new(file)).map_err(err)?;
-    enc.write_image::<tiff::encoder::colortype::Gray16>(frame.width as u32, frame.height as u32, &frame.data).map_err(err)?;
+    enc.write_image::<tiff::encoder::colortype::Gray16>(
+        frame.width as u32,
+        frame.height as u32,
+        &frame.data,
+    )
+    .map_err(err)?;
     Ok(())
 }
 
@@ -260,7 +334,11 @@ mod tests {
         let p = dir.path().join("a.exr");
         write_exr(&p, &img).unwrap();
         assert_eq!(read_exr(&p).unwrap(), img);
-        let frame = Frame { width: 5, height: 4, data: (0..20).map(|i| (i * 3277) as u16).collect() };
+        let frame = Frame {
+            width: 5,
+            height: 4,
+            data: (0..20).map(|i| (i * 3277) as u16).collect(),
+        };
         for ext in ["png", "tif"] {
             let p = dir.path().join(format!("f.{ext}"));
             write_frame(&p, &frame).unwrap();
@@ -272,14 +350,33 @@ mod tests {
     fn region_stats_and_checks() {
         let mut img = Image::new(4, 4, vec![2.0; 16]);
         img.data[5] = 4.0;
-        let r = Rect { x: 0, y: 0, width: 2, height: 2 };
+        let r = Rect {
+            x: 0,
+            y: 0,
+            width: 2,
+            height: 2,
+        };
         let s = img.region_stats(&r);
         assert!((s.mean - 2.5).abs() < 1e-12);
         assert!((s.std_error - 0.5).abs() < 1e-12); // sd 1, n 4
         img.data[0] = f32::NAN;
-        assert!(img.check_region(&r, "sample patch").unwrap_err().to_string().contains("pixel (0, 0) in the sample patch is NaN"));
+        assert!(img
+            .check_region(&r, "sample patch")
+            .unwrap_err()
+            .to_string()
+            .contains("pixel (0, 0) in the sample patch is NaN"));
         img.data[0] = -1.0;
-        assert!(img.check_region(&r, "sample patch").unwrap_err().to_string().contains("negative"));
-        assert!(!Rect { x: 3, y: 0, width: 2, height: 1 }.fits(4, 4));
+        assert!(img
+            .check_region(&r, "sample patch")
+            .unwrap_err()
+            .to_string()
+            .contains("negative"));
+        assert!(!Rect {
+            x: 3,
+            y: 0,
+            width: 2,
+            height: 1
+        }
+        .fits(4, 4));
     }
 }

@@ -60,13 +60,20 @@ pub struct ImportReport {
 pub fn import_path(req: &ImportRequest) -> Result<(Measurement, ImportReport)> {
     let p = &req.path;
     if !p.exists() {
-        return Err(MeasureError::file(p, "does not exist; give a capture folder, a capture manifest, a profile CSV or a Measurement JSON file"));
+        return Err(MeasureError::file(
+            p,
+            "does not exist; give a capture folder, a capture manifest, a profile CSV or a Measurement JSON file",
+        ));
     }
     let fit = req.fit.clone().unwrap_or_default();
     let file_name = p.file_name().and_then(|s| s.to_str()).unwrap_or("");
     let ext = crate::image::extension(p);
     let (kind, m, diags) = if p.is_dir() || MANIFEST_NAMES.contains(&file_name) {
-        let dir = if p.is_dir() { p.clone() } else { p.parent().map(Path::to_path_buf).unwrap_or_default() };
+        let dir = if p.is_dir() {
+            p.clone()
+        } else {
+            p.parent().map(Path::to_path_buf).unwrap_or_default()
+        };
         let opts = ImportOptions {
             hdr_dir: Some(req.hdr_dir.clone().unwrap_or_else(|| dir.join("hdr"))),
             fit,
@@ -88,7 +95,8 @@ pub fn import_path(req: &ImportRequest) -> Result<(Measurement, ImportReport)> {
         let mut m = Measurement::read(p)?;
         for (b, [r0, r1]) in &req.fit_overrides {
             let f = FitRange::manual(*r0, *r1);
-            f.validate_for(&m.bands[b].profile).map_err(|e| MeasureError::file(p, format!("band {b}: manual {e}")))?;
+            f.validate_for(&m.bands[b].profile)
+                .map_err(|e| MeasureError::file(p, format!("band {b}: manual {e}")))?;
             m.bands.get_mut(b).expect("validated").fit_range = f;
         }
         ("measurement", m, None)

@@ -6,6 +6,9 @@
 //!
 //! Part of the numerical core: no UI, database or serial dependencies.
 
+// `!(x > 0.0)` is how this crate refuses NaN along with the out-of-range values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod bands;
 pub mod capture;
 pub mod error;
@@ -22,4 +25,7 @@ pub mod simulate_mc;
 pub use error::{MeasureError, Result};
 pub use fit_range::{auto_fit_range, FitRange, FitRangeOptions, FitRangeSource};
 pub use import::{import_path, ImportReport, ImportRequest};
-pub use measurement::{BandMeasurement, Measurement, Profile, Provenance, Quality, QualityFlag, ReflectanceConvention, SourceFile};
+pub use measurement::{
+    BandMeasurement, Measurement, Profile, Provenance, Quality, QualityFlag, ReflectanceConvention,
+    SourceFile,
+};

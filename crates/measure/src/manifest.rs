@@ -136,7 +136,9 @@ impl ThicknessSpec {
     }
 }
 
-fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> std::result::Result<Option<Option<T>>, D::Error> {
+fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> std::result::Result<Option<Option<T>>, D::Error> {
     Option::<T>::deserialize(d).map(Some)
 }
 
@@ -147,7 +149,11 @@ pub struct CaptureManifest {
     pub format_version: u32,
     pub name: String,
     /// Required; JSON null or "semi-infinite" for a very thick sample.
-    #[serde(default, deserialize_with = "present", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub thickness_mm: Option<Option<ThicknessSpec>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eta: Option<f64>,
@@ -188,7 +194,10 @@ pub struct ValidManifest {
 impl ValidManifest {
     /// The directory image paths are relative to.
     pub fn dir(&self) -> PathBuf {
-        self.path.parent().map(Path::to_path_buf).unwrap_or_default()
+        self.path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
     }
     pub fn resolve(&self, file: &str) -> PathBuf {
         self.dir().join(file)
@@ -198,73 +207,112 @@ impl ValidManifest {
 impl CaptureManifest {
     /// Find the manifest in a capture folder.
     pub fn find_in(dir: &Path) -> Result<PathBuf> {
-        MANIFEST_NAMES.iter().map(|n| dir.join(n)).find(|p| p.is_file()).ok_or_else(|| {
-            MeasureError::file(dir, format!("no capture manifest in this folder; add {} (see README.md, Measurements)", MANIFEST_NAMES.join(" or ")))
-        })
+        MANIFEST_NAMES
+            .iter()
+            .map(|n| dir.join(n))
+            .find(|p| p.is_file())
+            .ok_or_else(|| {
+                MeasureError::file(
+                    dir,
+                    format!(
+                        "no capture manifest in this folder; add {} (see README.md, Measurements)",
+                        MANIFEST_NAMES.join(" or ")
+                    ),
+                )
+            })
     }
 
     /// Read, parse (TOML or JSON by extension) and validate a manifest file.
     pub fn read(path: &Path) -> Result<ValidManifest> {
         let text = crate::error::read_to_string(path)?;
         let json = crate::image::extension(path) == "json";
-        Self::parse(&text, json).and_then(|m| m.validate(path)).map_err(|e| e.in_file(path))
+        Self::parse(&text, json)
+            .and_then(|m| m.validate(path))
+            .map_err(|e| e.in_file(path))
     }
 
     /// Parse manifest text; never panics, whatever the input.
     pub fn parse(text: &str, json: bool) -> Result<CaptureManifest> {
         if json {
-            serde_json::from_str(text).map_err(|e| MeasureError::Invalid(format!("not a valid capture manifest (JSON): {e}")))
+            serde_json::from_str(text).map_err(|e| {
+                MeasureError::Invalid(format!("not a valid capture manifest (JSON): {e}"))
+            })
         } else {
-            toml::from_str(text).map_err(|e| MeasureError::Invalid(format!("not a valid capture manifest (TOML): {e}")))
+            toml::from_str(text).map_err(|e| {
+                MeasureError::Invalid(format!("not a valid capture manifest (TOML): {e}"))
+            })
         }
     }
 
     pub fn validate(self, path: &Path) -> Result<ValidManifest> {
         let inv = |m: String| MeasureError::Invalid(m);
         if self.format_version == 0 || self.format_version > MANIFEST_VERSION {
-            return Err(inv(format!("format_version {} is not supported (this tintlab reads 1 to {MANIFEST_VERSION})", self.format_version)));
+            return Err(inv(format!(
+                "format_version {} is not supported (this tintlab reads 1 to {MANIFEST_VERSION})",
+                self.format_version
+            )));
         }
         if self.name.trim().is_empty() {
             return Err(inv("\"name\" is empty; name the sample or target".into()));
         }
-        let thickness_mm = match &self.thickness_mm {
-            None => {
-                return Err(inv(
-                    "thickness_mm is missing; give the sample thickness in mm, or thickness_mm = \"semi-infinite\" for a very thick sample".into(),
-                ))
-            }
-            Some(None) => None,
-            Some(Some(t)) => t.to_mm()?,
-        };
+        let thickness_mm =
+            match &self.thickness_mm {
+                None => return Err(inv(
+                    "thickness_mm is missing; give the sample thickness in mm, or thickness_mm = \"semi-infinite\" for a very thick sample"
+                        .into(),
+                )),
+                Some(None) => None,
+                Some(Some(t)) => t.to_mm()?,
+            };
         let eta = self.eta.unwrap_or(crate::measurement::DEFAULT_ETA);
         if !(eta.is_finite() && (1.0..3.0).contains(&eta)) {
-            return Err(inv(format!("eta = {eta}; a refractive index between 1 and 3 is expected (silicone: 1.41)")));
+            return Err(inv(format!(
+                "eta = {eta}; a refractive index between 1 and 3 is expected (silicone: 1.41)"
+            )));
         }
         self.camera.validate()?;
         let g = &self.geometry;
         if !(g.mm_per_px.is_finite() && g.mm_per_px > 0.0) {
-            return Err(inv(format!("geometry.mm_per_px = {}; give the pixel size on the sample in mm (> 0)", g.mm_per_px)));
+            return Err(inv(format!(
+                "geometry.mm_per_px = {}; give the pixel size on the sample in mm (> 0)",
+                g.mm_per_px
+            )));
         }
         if !(g.fibre_px.iter().all(|v| v.is_finite())) {
-            return Err(inv("geometry.fibre_px must be two finite pixel coordinates [x, y]".into()));
+            return Err(inv(
+                "geometry.fibre_px must be two finite pixel coordinates [x, y]".into(),
+            ));
         }
         if g.scanline_width_px == 0 {
-            return Err(inv("geometry.scanline_width_px = 0; average at least one row".into()));
+            return Err(inv(
+                "geometry.scanline_width_px = 0; average at least one row".into(),
+            ));
         }
         if !(g.first_usable_mm.is_finite() && g.first_usable_mm >= 0.0) {
-            return Err(inv(format!("geometry.first_usable_mm = {}; must be >= 0 mm", g.first_usable_mm)));
+            return Err(inv(format!(
+                "geometry.first_usable_mm = {}; must be >= 0 mm",
+                g.first_usable_mm
+            )));
         }
         if let Some(m) = g.max_r_mm {
             if !(m.is_finite() && m > g.first_usable_mm) {
-                return Err(inv(format!("geometry.max_r_mm = {m}; must exceed first_usable_mm ({} mm)", g.first_usable_mm)));
+                return Err(inv(format!(
+                    "geometry.max_r_mm = {m}; must exceed first_usable_mm ({} mm)",
+                    g.first_usable_mm
+                )));
             }
         }
         if g.reference_patches.is_empty() {
-            return Err(inv("geometry.reference_patches is empty; list the reflectance standards in view (the paper's device has four)".into()));
+            return Err(inv(
+                "geometry.reference_patches is empty; list the reflectance standards in view (the paper's device has four)".into(),
+            ));
         }
         let bands = per_band(self.bands.clone(), "bands")?;
         let calibration_images = per_band(self.calibration.images.clone(), "calibration.images")?;
-        let calibration_reflectance = per_band(self.calibration.target_reflectance.clone(), "calibration.target_reflectance")?;
+        let calibration_reflectance = per_band(
+            self.calibration.target_reflectance.clone(),
+            "calibration.target_reflectance",
+        )?;
         for (b, r) in &calibration_reflectance {
             if !(r.is_finite() && *r > 0.0 && *r <= 1.0) {
                 return Err(inv(format!(
@@ -275,7 +323,9 @@ impl CaptureManifest {
         for (b, c) in &bands {
             if let Some([r0, r1]) = c.fit_range_mm {
                 if !(r0.is_finite() && r1.is_finite() && r0 < r1) {
-                    return Err(inv(format!("bands.{b}.fit_range_mm = [{r0}, {r1}]; give [r0, r1] in mm with r0 < r1")));
+                    return Err(inv(format!(
+                        "bands.{b}.fit_range_mm = [{r0}, {r1}]; give [r0, r1] in mm with r0 < r1"
+                    )));
                 }
             }
             for src in [&c.profile, &c.reflectance] {
@@ -304,10 +354,12 @@ impl CaptureManifest {
 
 fn check_source(src: &ImageSource, at: &str) -> Result<()> {
     match src {
-        ImageSource::Exr(f) if f.trim().is_empty() => Err(MeasureError::Invalid(format!("{at}: empty image file name"))),
-        ImageSource::Stack { frames } if frames.is_empty() => {
-            Err(MeasureError::Invalid(format!("{at}: the exposure stack lists no frames")))
-        }
+        ImageSource::Exr(f) if f.trim().is_empty() => Err(MeasureError::Invalid(format!(
+            "{at}: empty image file name"
+        ))),
+        ImageSource::Stack { frames } if frames.is_empty() => Err(MeasureError::Invalid(format!(
+            "{at}: the exposure stack lists no frames"
+        ))),
         ImageSource::Stack { frames } => {
             for f in frames {
                 if !(f.exposure_s.is_finite() && f.exposure_s > 0.0) {
@@ -327,10 +379,19 @@ fn check_source(src: &ImageSource, at: &str) -> Result<()> {
 fn per_band<T>(map: BTreeMap<String, T>, what: &str) -> Result<BTreeMap<Band, T>> {
     let mut out = BTreeMap::new();
     for (name, v) in map {
-        let b = Band::parse(&name).ok_or_else(|| MeasureError::Invalid(format!("{what}: unknown band '{name}'; the bands are {}", band_list())))?;
+        let b = Band::parse(&name).ok_or_else(|| {
+            MeasureError::Invalid(format!(
+                "{what}: unknown band '{name}'; the bands are {}",
+                band_list()
+            ))
+        })?;
         out.insert(b, v);
     }
-    let missing: Vec<&str> = BANDS.iter().filter(|b| !out.contains_key(b)).map(|b| b.name()).collect();
+    let missing: Vec<&str> = BANDS
+        .iter()
+        .filter(|b| !out.contains_key(b))
+        .map(|b| b.name())
+        .collect();
     if !missing.is_empty() {
         return Err(MeasureError::Invalid(format!(
             "{what}: missing band(s) {}; a capture needs all five bands ({})",
@@ -350,7 +411,10 @@ mod tests {
         let m = CaptureManifest::parse(CaptureManifest::example_toml(), false).unwrap();
         let v = m.validate(Path::new("capture.toml")).unwrap();
         assert_eq!(v.thickness_mm, Some(10.0));
-        assert!(matches!(v.bands[&Band::Blue].reflectance, ImageSource::Stack { .. }));
+        assert!(matches!(
+            v.bands[&Band::Blue].reflectance,
+            ImageSource::Stack { .. }
+        ));
         assert!(matches!(v.bands[&Band::Blue].profile, ImageSource::Exr(_)));
         // JSON spelling of the same manifest parses to the same value.
         let json = serde_json::to_string(&v.manifest).unwrap();
@@ -361,18 +425,46 @@ mod tests {
     fn missing_pieces_are_named() {
         let base = CaptureManifest::example_toml();
         let cases = [
-            (base.replace("thickness_mm = 10.0", "# no thickness"), "thickness_mm is missing"),
-            (base.replace("thickness_mm = 10.0", "thickness_mm = -1.0"), "positive number of mm"),
-            (base.replace("[bands.red]", "[bands.rouge]"), "unknown band 'rouge'"),
-            (base.replace(", red = 0.5", ""), "calibration.target_reflectance: missing band(s) red"),
-            (base.replace("mm_per_px = 0.05", "mm_per_px = 0"), "mm_per_px = 0"),
-            (base.replace("mm_per_px", "mm_per_pixel"), "unknown field `mm_per_pixel`"),
+            (
+                base.replace("thickness_mm = 10.0", "# no thickness"),
+                "thickness_mm is missing",
+            ),
+            (
+                base.replace("thickness_mm = 10.0", "thickness_mm = -1.0"),
+                "positive number of mm",
+            ),
+            (
+                base.replace("[bands.red]", "[bands.rouge]"),
+                "unknown band 'rouge'",
+            ),
+            (
+                base.replace(", red = 0.5", ""),
+                "calibration.target_reflectance: missing band(s) red",
+            ),
+            (
+                base.replace("mm_per_px = 0.05", "mm_per_px = 0"),
+                "mm_per_px = 0",
+            ),
+            (
+                base.replace("mm_per_px", "mm_per_pixel"),
+                "unknown field `mm_per_pixel`",
+            ),
         ];
         for (text, want) in cases {
-            let err = CaptureManifest::parse(&text, false).and_then(|m| m.validate(Path::new("c.toml"))).unwrap_err().to_string();
+            let err = CaptureManifest::parse(&text, false)
+                .and_then(|m| m.validate(Path::new("c.toml")))
+                .unwrap_err()
+                .to_string();
             assert!(err.contains(want), "expected '{want}' in: {err}");
         }
         let semi = base.replace("thickness_mm = 10.0", "thickness_mm = \"semi-infinite\"");
-        assert_eq!(CaptureManifest::parse(&semi, false).unwrap().validate(Path::new("c")).unwrap().thickness_mm, None);
+        assert_eq!(
+            CaptureManifest::parse(&semi, false)
+                .unwrap()
+                .validate(Path::new("c"))
+                .unwrap()
+                .thickness_mm,
+            None
+        );
     }
 }

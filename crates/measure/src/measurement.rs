@@ -88,7 +88,9 @@ impl Profile {
             )));
         }
         if self.is_empty() {
-            return Err(MeasureError::Invalid("profile is empty; a measurement needs the radial profile (r_mm, value) of every band".into()));
+            return Err(MeasureError::Invalid(
+                "profile is empty; a measurement needs the radial profile (r_mm, value) of every band".into(),
+            ));
         }
         if self.len() < Self::MIN_POINTS {
             return Err(MeasureError::Invalid(format!(
@@ -105,13 +107,21 @@ impl Profile {
                     self.len()
                 )));
             }
-            if let Some((i, x)) = se.iter().enumerate().find(|(_, x)| !x.is_finite() || **x < 0.0) {
-                return Err(MeasureError::Invalid(format!("profile std_error[{i}] = {x}; standard errors must be finite and >= 0")));
+            if let Some((i, x)) = se
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !x.is_finite() || **x < 0.0)
+            {
+                return Err(MeasureError::Invalid(format!(
+                    "profile std_error[{i}] = {x}; standard errors must be finite and >= 0"
+                )));
             }
         }
         for (i, r) in self.r_mm.iter().enumerate() {
             if !r.is_finite() || *r < 0.0 {
-                return Err(MeasureError::Invalid(format!("profile r_mm[{i}] = {r}; radii must be finite and >= 0 mm")));
+                return Err(MeasureError::Invalid(format!(
+                    "profile r_mm[{i}] = {r}; radii must be finite and >= 0 mm"
+                )));
             }
             if i > 0 && *r <= self.r_mm[i - 1] {
                 return Err(MeasureError::Invalid(format!(
@@ -121,10 +131,15 @@ impl Profile {
             }
         }
         if let Some((i, v)) = self.value.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(MeasureError::Invalid(format!("profile value[{i}] at r = {} mm is {v}; values must be finite numbers", self.r_mm[i])));
+            return Err(MeasureError::Invalid(format!(
+                "profile value[{i}] at r = {} mm is {v}; values must be finite numbers",
+                self.r_mm[i]
+            )));
         }
         if !self.value.iter().any(|v| *v > 0.0) {
-            return Err(MeasureError::Invalid("profile has no positive value; check the capture (LED off? wrong image?)".into()));
+            return Err(MeasureError::Invalid(
+                "profile has no positive value; check the capture (LED off? wrong image?)".into(),
+            ));
         }
         Ok(())
     }
@@ -151,7 +166,10 @@ pub struct Quality {
 
 impl Default for Quality {
     fn default() -> Self {
-        Quality { flag: QualityFlag::Ok, notes: Vec::new() }
+        Quality {
+            flag: QualityFlag::Ok,
+            notes: Vec::new(),
+        }
     }
 }
 
@@ -232,7 +250,9 @@ pub struct Measurement {
 // ---- reading ---------------------------------------------------------------------------------
 
 /// Distinguishes a missing key (outer None) from JSON null (Some(None)).
-fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> std::result::Result<Option<Option<T>>, D::Error> {
+fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> std::result::Result<Option<Option<T>>, D::Error> {
     Option::<T>::deserialize(d).map(Some)
 }
 
@@ -275,8 +295,9 @@ impl Measurement {
     /// Parse and validate Measurement JSON. Bands without a stored fit range get the automatic
     /// one; errors carry no file name (see [`MeasureError::in_file`]).
     pub fn from_json_str(text: &str) -> Result<Measurement> {
-        let raw: RawMeasurement = serde_json::from_str(text)
-            .map_err(|e| MeasureError::Invalid(format!("not a valid Measurement JSON document: {e}")))?;
+        let raw: RawMeasurement = serde_json::from_str(text).map_err(|e| {
+            MeasureError::Invalid(format!("not a valid Measurement JSON document: {e}"))
+        })?;
         let version = raw.format_version.unwrap_or(FORMAT_VERSION);
         if version == 0 || version > FORMAT_VERSION {
             return Err(MeasureError::Invalid(format!(
@@ -295,14 +316,21 @@ impl Measurement {
         let mut bands = BTreeMap::new();
         for (name, b) in raw.bands {
             let band = Band::parse(&name).ok_or_else(|| {
-                MeasureError::Invalid(format!("unknown band '{name}'; the bands are {}", band_list()))
+                MeasureError::Invalid(format!(
+                    "unknown band '{name}'; the bands are {}",
+                    band_list()
+                ))
             })?;
-            b.profile.validate().map_err(|e| MeasureError::Invalid(format!("band {band}: {e}")))?;
+            b.profile
+                .validate()
+                .map_err(|e| MeasureError::Invalid(format!("band {band}: {e}")))?;
             let fit_range = match b.fit_range {
                 Some(f) => f,
-                None => auto_fit_range(&b.profile, &FitRangeOptions::default())
-                    .map_err(|e| MeasureError::Invalid(format!("band {band}: {e}")))?
-                    .range,
+                None => {
+                    auto_fit_range(&b.profile, &FitRangeOptions::default())
+                        .map_err(|e| MeasureError::Invalid(format!("band {band}: {e}")))?
+                        .range
+                }
             };
             bands.insert(
                 band,
@@ -331,7 +359,9 @@ impl Measurement {
     /// Check everything a fitter relies on. Import paths call this before writing a file.
     pub fn validate(&self) -> Result<()> {
         if self.name.trim().is_empty() {
-            return Err(MeasureError::Invalid("\"name\" is empty; name the sample or target".into()));
+            return Err(MeasureError::Invalid(
+                "\"name\" is empty; name the sample or target".into(),
+            ));
         }
         if let Some(d) = self.thickness_mm {
             if !(d.is_finite() && d > 0.0) {
@@ -341,9 +371,16 @@ impl Measurement {
             }
         }
         if !(self.eta.is_finite() && (1.0..3.0).contains(&self.eta)) {
-            return Err(MeasureError::Invalid(format!("eta = {}; a refractive index between 1 and 3 is expected (silicone: 1.41)", self.eta)));
+            return Err(MeasureError::Invalid(format!(
+                "eta = {}; a refractive index between 1 and 3 is expected (silicone: 1.41)",
+                self.eta
+            )));
         }
-        let missing: Vec<&str> = BANDS.iter().filter(|b| !self.bands.contains_key(b)).map(|b| b.name()).collect();
+        let missing: Vec<&str> = BANDS
+            .iter()
+            .filter(|b| !self.bands.contains_key(b))
+            .map(|b| b.name())
+            .collect();
         if !missing.is_empty() {
             return Err(MeasureError::Invalid(format!(
                 "missing band(s) {}; a measurement needs all five bands ({})",
@@ -358,8 +395,12 @@ impl Measurement {
                     b.reflectance
                 )));
             }
-            b.profile.validate().map_err(|e| MeasureError::Invalid(format!("band {band}: {e}")))?;
-            b.fit_range.validate_for(&b.profile).map_err(|e| MeasureError::Invalid(format!("band {band}: {e}")))?;
+            b.profile
+                .validate()
+                .map_err(|e| MeasureError::Invalid(format!("band {band}: {e}")))?;
+            b.fit_range
+                .validate_for(&b.profile)
+                .map_err(|e| MeasureError::Invalid(format!("band {band}: {e}")))?;
         }
         Ok(())
     }
@@ -381,7 +422,11 @@ impl Measurement {
 }
 
 pub(crate) fn band_list() -> String {
-    BANDS.iter().map(|b| b.name()).collect::<Vec<_>>().join(", ")
+    BANDS
+        .iter()
+        .map(|b| b.name())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 #[cfg(test)]
@@ -396,20 +441,29 @@ mod tests {
 
     fn doc(thickness: &str, convention: &str, bands: &[&str]) -> String {
         let p = profile_json();
-        let bands: Vec<String> = bands.iter().map(|b| format!("\"{b}\": {{\"reflectance\": 0.5, \"profile\": {p}}}")).collect();
-        format!("{{\"name\": \"t\", {thickness} \"reflectance_convention\": \"{convention}\", \"bands\": {{{}}}}}", bands.join(","))
+        let bands: Vec<String> = bands
+            .iter()
+            .map(|b| format!("\"{b}\": {{\"reflectance\": 0.5, \"profile\": {p}}}"))
+            .collect();
+        format!(
+            "{{\"name\": \"t\", {thickness} \"reflectance_convention\": \"{convention}\", \"bands\": {{{}}}}}",
+            bands.join(",")
+        )
     }
 
     const ALL: [&str; 5] = ["blue", "cyan", "green", "orange", "red"];
 
     #[test]
     fn architecture_example_shape_parses_and_round_trips() {
-        let m = Measurement::from_json_str(&doc("\"thickness_mm\": 10.0,", "device_45_0", &ALL)).unwrap();
+        let m = Measurement::from_json_str(&doc("\"thickness_mm\": 10.0,", "device_45_0", &ALL))
+            .unwrap();
         assert_eq!(m.thickness_mm, Some(10.0));
         assert_eq!(m.eta, DEFAULT_ETA);
         let again = Measurement::from_json_str(&m.to_json_string()).unwrap();
         assert_eq!(m, again);
-        let semi = Measurement::from_json_str(&doc("\"thickness_mm\": null,", "normal_diffuse_sce", &ALL)).unwrap();
+        let semi =
+            Measurement::from_json_str(&doc("\"thickness_mm\": null,", "normal_diffuse_sce", &ALL))
+                .unwrap();
         assert_eq!(semi.thickness_mm, None);
         assert!(semi.to_json_string().contains("\"thickness_mm\": null"));
     }
@@ -418,11 +472,30 @@ mod tests {
     fn bad_documents_say_what_is_wrong() {
         let cases = [
             (doc("", "device_45_0", &ALL), "\"thickness_mm\" is missing"),
-            (doc("\"thickness_mm\": 0,", "device_45_0", &ALL), "must be a positive number"),
-            (doc("\"thickness_mm\": -2,", "device_45_0", &ALL), "must be a positive number"),
-            (doc("\"thickness_mm\": 5,", "device_0_45", &ALL), "unknown reflectance convention 'device_0_45'"),
-            (doc("\"thickness_mm\": 5,", "device_45_0", &ALL[..4]), "missing band(s) red"),
-            (doc("\"thickness_mm\": 5,", "device_45_0", &["blue", "cyan", "green", "orange", "rouge"]), "unknown band 'rouge'"),
+            (
+                doc("\"thickness_mm\": 0,", "device_45_0", &ALL),
+                "must be a positive number",
+            ),
+            (
+                doc("\"thickness_mm\": -2,", "device_45_0", &ALL),
+                "must be a positive number",
+            ),
+            (
+                doc("\"thickness_mm\": 5,", "device_0_45", &ALL),
+                "unknown reflectance convention 'device_0_45'",
+            ),
+            (
+                doc("\"thickness_mm\": 5,", "device_45_0", &ALL[..4]),
+                "missing band(s) red",
+            ),
+            (
+                doc(
+                    "\"thickness_mm\": 5,",
+                    "device_45_0",
+                    &["blue", "cyan", "green", "orange", "rouge"],
+                ),
+                "unknown band 'rouge'",
+            ),
         ];
         for (text, want) in cases {
             let err = Measurement::from_json_str(&text).unwrap_err().to_string();
@@ -432,7 +505,16 @@ mod tests {
 
     #[test]
     fn profile_errors() {
-        let p = |r: Vec<f64>, v: Vec<f64>| Profile { r_mm: r, value: v, std_error: None }.validate().unwrap_err().to_string();
+        let p = |r: Vec<f64>, v: Vec<f64>| {
+            Profile {
+                r_mm: r,
+                value: v,
+                std_error: None,
+            }
+            .validate()
+            .unwrap_err()
+            .to_string()
+        };
         assert!(p(vec![], vec![]).contains("profile is empty"));
         assert!(p(vec![1.0, 2.0, 2.0], vec![1.0, 0.5, 0.2]).contains("not increasing at index 2"));
         assert!(p(vec![1.0, 0.5, 2.0], vec![1.0, 0.5, 0.2]).contains("not increasing at index 1"));

@@ -19,14 +19,17 @@ use crate::bands::BandSet;
 use crate::error::{MeasureError, Result};
 use crate::fit_range::{auto_fit_range, FitRange, FitRangeOptions};
 use crate::measurement::{
-    band_list, BandMeasurement, Measurement, Profile, Provenance, Quality, ReflectanceConvention, SourceFile, DEFAULT_ETA, FORMAT_VERSION,
+    band_list, BandMeasurement, Measurement, Profile, Provenance, Quality, ReflectanceConvention,
+    SourceFile, DEFAULT_ETA, FORMAT_VERSION,
 };
 
 /// `# key = value` (or `# key: value`) comment lines.
 fn metadata(text: &str) -> BTreeMap<String, String> {
     let mut out = BTreeMap::new();
     for line in text.lines() {
-        let Some(rest) = line.trim_start().strip_prefix('#') else { continue };
+        let Some(rest) = line.trim_start().strip_prefix('#') else {
+            continue;
+        };
         let split = rest.find(['=', ':']);
         if let Some(i) = split {
             let (k, v) = (rest[..i].trim(), rest[i + 1..].trim());
@@ -39,13 +42,23 @@ fn metadata(text: &str) -> BTreeMap<String, String> {
 }
 
 fn csv_reader(text: &str) -> csv::Reader<&[u8]> {
-    csv::ReaderBuilder::new().comment(Some(b'#')).trim(csv::Trim::All).flexible(true).from_reader(text.as_bytes())
+    csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes())
 }
 
 fn number(field: &str, line: u64, column: &str) -> Result<f64> {
-    let v: f64 = field.parse().map_err(|_| MeasureError::Invalid(format!("line {line}, column {column}: '{field}' is not a number")))?;
+    let v: f64 = field.parse().map_err(|_| {
+        MeasureError::Invalid(format!(
+            "line {line}, column {column}: '{field}' is not a number"
+        ))
+    })?;
     if !v.is_finite() {
-        return Err(MeasureError::Invalid(format!("line {line}, column {column}: {field} is not a finite number")));
+        return Err(MeasureError::Invalid(format!(
+            "line {line}, column {column}: {field} is not a finite number"
+        )));
     }
     Ok(v)
 }
@@ -77,15 +90,27 @@ pub fn parse_profile_csv(text: &str) -> Result<ProfileCsv> {
     }
     let mut cols: Vec<Band> = Vec::new();
     for name in &header[1..] {
-        let b = Band::parse(name).ok_or_else(|| MeasureError::Invalid(format!("unknown column '{name}'; the band columns are {}", band_list())))?;
+        let b = Band::parse(name).ok_or_else(|| {
+            MeasureError::Invalid(format!(
+                "unknown column '{name}'; the band columns are {}",
+                band_list()
+            ))
+        })?;
         if cols.contains(&b) {
             return Err(MeasureError::Invalid(format!("column {b} appears twice")));
         }
         cols.push(b);
     }
-    let missing: Vec<&str> = BANDS.iter().filter(|b| !cols.contains(b)).map(|b| b.name()).collect();
+    let missing: Vec<&str> = BANDS
+        .iter()
+        .filter(|b| !cols.contains(b))
+        .map(|b| b.name())
+        .collect();
     if !missing.is_empty() {
-        return Err(MeasureError::Invalid(format!("missing band column(s) {}; a profile CSV needs r_mm and all five bands", missing.join(", "))));
+        return Err(MeasureError::Invalid(format!(
+            "missing band column(s) {}; a profile CSV needs r_mm and all five bands",
+            missing.join(", ")
+        )));
     }
     let mut r_mm = Vec::new();
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); cols.len()];
@@ -94,12 +119,18 @@ pub fn parse_profile_csv(text: &str) -> Result<ProfileCsv> {
         let rec = rec.map_err(|e| MeasureError::Invalid(format!("CSV is malformed: {e}")))?;
         let line = rec.position().map_or(0, |p| p.line());
         if rec.len() != header.len() {
-            return Err(MeasureError::Invalid(format!("line {line} has {} fields but the header has {}", rec.len(), header.len())));
+            return Err(MeasureError::Invalid(format!(
+                "line {line} has {} fields but the header has {}",
+                rec.len(),
+                header.len()
+            )));
         }
         let first = &rec[0];
         if first.eq_ignore_ascii_case("reflectance") {
             if reflectance.is_some() {
-                return Err(MeasureError::Invalid(format!("line {line}: a second reflectance row; give one")));
+                return Err(MeasureError::Invalid(format!(
+                    "line {line}: a second reflectance row; give one"
+                )));
             }
             let mut row = BTreeMap::new();
             for (j, b) in cols.iter().enumerate() {
@@ -115,11 +146,20 @@ pub fn parse_profile_csv(text: &str) -> Result<ProfileCsv> {
     }
     let mut profiles = BTreeMap::new();
     for (j, b) in cols.iter().enumerate() {
-        let p = Profile { r_mm: r_mm.clone(), value: std::mem::take(&mut values[j]), std_error: None };
-        p.validate().map_err(|e| MeasureError::Invalid(format!("band {b}: {e}")))?;
+        let p = Profile {
+            r_mm: r_mm.clone(),
+            value: std::mem::take(&mut values[j]),
+            std_error: None,
+        };
+        p.validate()
+            .map_err(|e| MeasureError::Invalid(format!("band {b}: {e}")))?;
         profiles.insert(*b, p);
     }
-    Ok(ProfileCsv { metadata: metadata(text), profiles, reflectance })
+    Ok(ProfileCsv {
+        metadata: metadata(text),
+        profiles,
+        reflectance,
+    })
 }
 
 /// A parsed reflectance side file.
@@ -140,8 +180,12 @@ pub fn parse_reflectance_csv(text: &str, bands: &BandSet) -> Result<ReflectanceF
         None => ReflectanceConvention::NormalDiffuseSce,
     };
     let mut rdr = csv_reader(text);
-    let header: Vec<String> =
-        rdr.headers().map_err(|e| MeasureError::Invalid(format!("cannot read the CSV header: {e}")))?.iter().map(|s| s.to_ascii_lowercase()).collect();
+    let header: Vec<String> = rdr
+        .headers()
+        .map_err(|e| MeasureError::Invalid(format!("cannot read the CSV header: {e}")))?
+        .iter()
+        .map(|s| s.to_ascii_lowercase())
+        .collect();
     let scale = match header.get(1).map(String::as_str) {
         Some("reflectance") => 1.0,
         Some("reflectance_percent") => 0.01,
@@ -152,10 +196,15 @@ pub fn parse_reflectance_csv(text: &str, bands: &BandSet) -> Result<ReflectanceF
         }
     };
     if header.len() != 2 {
-        return Err(MeasureError::Invalid(format!("a reflectance file has two columns; found {}", header.len())));
+        return Err(MeasureError::Invalid(format!(
+            "a reflectance file has two columns; found {}",
+            header.len()
+        )));
     }
-    let rows: Vec<csv::StringRecord> =
-        rdr.records().collect::<std::result::Result<_, _>>().map_err(|e| MeasureError::Invalid(format!("CSV is malformed: {e}")))?;
+    let rows: Vec<csv::StringRecord> = rdr
+        .records()
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| MeasureError::Invalid(format!("CSV is malformed: {e}")))?;
     let check = |v: f64, line: u64| -> Result<f64> {
         let v = v * scale;
         if !(0.0..=1.5).contains(&v) {
@@ -171,32 +220,50 @@ pub fn parse_reflectance_csv(text: &str, bands: &BandSet) -> Result<ReflectanceF
             for rec in &rows {
                 let line = rec.position().map_or(0, |p| p.line());
                 if rec.len() != 2 {
-                    return Err(MeasureError::Invalid(format!("line {line} has {} fields; expected band,reflectance", rec.len())));
+                    return Err(MeasureError::Invalid(format!(
+                        "line {line} has {} fields; expected band,reflectance",
+                        rec.len()
+                    )));
                 }
-                let b = Band::parse(&rec[0].to_ascii_lowercase())
-                    .ok_or_else(|| MeasureError::Invalid(format!("line {line}: unknown band '{}'; the bands are {}", &rec[0], band_list())))?;
+                let b = Band::parse(&rec[0].to_ascii_lowercase()).ok_or_else(|| {
+                    MeasureError::Invalid(format!("line {line}: unknown band '{}'; the bands are {}", &rec[0], band_list()))
+                })?;
                 if values.insert(b, check(number(&rec[1], line, "reflectance")?, line)?).is_some() {
                     return Err(MeasureError::Invalid(format!("line {line}: band {b} is listed twice")));
                 }
             }
             let missing: Vec<&str> = BANDS.iter().filter(|b| !values.contains_key(b)).map(|b| b.name()).collect();
             if !missing.is_empty() {
-                return Err(MeasureError::Invalid(format!("missing band(s) {}; list all five bands", missing.join(", "))));
+                return Err(MeasureError::Invalid(format!(
+                    "missing band(s) {}; list all five bands",
+                    missing.join(", ")
+                )));
             }
-            Ok(ReflectanceFile { convention, values, from_spectrum: false })
+            Ok(ReflectanceFile {
+                convention,
+                values,
+                from_spectrum: false,
+            })
         }
         "wavelength_nm" => {
             let (mut wl, mut r) = (Vec::new(), Vec::new());
             for rec in &rows {
                 let line = rec.position().map_or(0, |p| p.line());
                 if rec.len() != 2 {
-                    return Err(MeasureError::Invalid(format!("line {line} has {} fields; expected wavelength_nm,reflectance", rec.len())));
+                    return Err(MeasureError::Invalid(format!(
+                        "line {line} has {} fields; expected wavelength_nm,reflectance",
+                        rec.len()
+                    )));
                 }
                 wl.push(number(&rec[0], line, "wavelength_nm")?);
                 r.push(check(number(&rec[1], line, "reflectance")?, line)?);
             }
             let v = bands.integrate(&wl, &r)?;
-            Ok(ReflectanceFile { convention, values: BANDS.iter().map(|b| (*b, v[b.index()])).collect(), from_spectrum: true })
+            Ok(ReflectanceFile {
+                convention,
+                values: BANDS.iter().map(|b| (*b, v[b.index()])).collect(),
+                from_spectrum: true,
+            })
         }
         other => Err(MeasureError::Invalid(format!(
             "the first column is '{other}'; a reflectance file starts with band (five band values) or wavelength_nm (a spectrum)"
@@ -218,7 +285,13 @@ pub struct PlainOptions {
 
 impl Default for PlainOptions {
     fn default() -> Self {
-        PlainOptions { reflectance_file: None, thickness_mm: None, bands: BandSet::shipped(), fit: FitRangeOptions::default(), fit_overrides: BTreeMap::new() }
+        PlainOptions {
+            reflectance_file: None,
+            thickness_mm: None,
+            bands: BandSet::shipped(),
+            fit: FitRangeOptions::default(),
+            fit_overrides: BTreeMap::new(),
+        }
     }
 }
 
@@ -237,7 +310,10 @@ fn parse_thickness(s: &str) -> Result<Option<f64>> {
 
 /// The side file looked for beside `profile.csv`: `profile.reflectance.csv`.
 pub fn default_side_file(csv: &Path) -> PathBuf {
-    let stem = csv.file_stem().and_then(|s| s.to_str()).unwrap_or("profile");
+    let stem = csv
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("profile");
     csv.with_file_name(format!("{stem}.reflectance.csv"))
 }
 
@@ -301,7 +377,9 @@ pub fn import_profile_csv(path: &Path, opts: &PlainOptions) -> Result<Measuremen
         }
     };
     let eta = match meta.get("eta") {
-        Some(s) => s.parse::<f64>().map_err(|_| MeasureError::file(path, format!("eta = {s} is not a number")))?,
+        Some(s) => s
+            .parse::<f64>()
+            .map_err(|_| MeasureError::file(path, format!("eta = {s} is not a number")))?,
         None => DEFAULT_ETA,
     };
     let mut bands = BTreeMap::new();
@@ -310,18 +388,29 @@ pub fn import_profile_csv(path: &Path, opts: &PlainOptions) -> Result<Measuremen
         let fit_range = match opts.fit_overrides.get(&b) {
             Some([r0, r1]) => {
                 let f = FitRange::manual(*r0, *r1);
-                f.validate_for(&profile).map_err(|e| MeasureError::file(path, format!("band {b}: manual {e}")))?;
+                f.validate_for(&profile)
+                    .map_err(|e| MeasureError::file(path, format!("band {b}: manual {e}")))?;
                 f
             }
             None => {
-                let s = auto_fit_range(&profile, &opts.fit).map_err(|e| MeasureError::file(path, format!("band {b}: {e}")))?;
+                let s = auto_fit_range(&profile, &opts.fit)
+                    .map_err(|e| MeasureError::file(path, format!("band {b}: {e}")))?;
                 if !s.within_tolerance {
                     quality.poor("no part of log(r R) is straight within the tolerance; set the fit range by hand");
                 }
                 s.range
             }
         };
-        bands.insert(b, BandMeasurement { reflectance: reflectance[&b], reflectance_std_error: None, profile, fit_range, quality });
+        bands.insert(
+            b,
+            BandMeasurement {
+                reflectance: reflectance[&b],
+                reflectance_std_error: None,
+                profile,
+                fit_range,
+                quality,
+            },
+        );
     }
     let source_files = sources
         .iter()
@@ -329,12 +418,20 @@ pub fn import_profile_csv(path: &Path, opts: &PlainOptions) -> Result<Measuremen
             let bytes = std::fs::read(p).map_err(|e| MeasureError::io(p, e))?;
             use sha2::Digest;
             let h = sha2::Sha256::digest(&bytes);
-            Ok(SourceFile { path: p.display().to_string(), sha256: h.iter().map(|b| format!("{b:02x}")).collect() })
+            Ok(SourceFile {
+                path: p.display().to_string(),
+                sha256: h.iter().map(|b| format!("{b:02x}")).collect(),
+            })
         })
         .collect::<Result<Vec<_>>>()?;
     let m = Measurement {
         format_version: FORMAT_VERSION,
-        name: meta.get("name").cloned().unwrap_or_else(|| path.file_stem().and_then(|s| s.to_str()).unwrap_or("profile").to_string()),
+        name: meta.get("name").cloned().unwrap_or_else(|| {
+            path.file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("profile")
+                .to_string()
+        }),
         thickness_mm,
         eta,
         reflectance_convention: convention,
@@ -346,7 +443,10 @@ pub fn import_profile_csv(path: &Path, opts: &PlainOptions) -> Result<Measuremen
             operator: meta.get("operator").cloned(),
             device_id: meta.get("device_id").cloned(),
             calibration_id: meta.get("calibration_id").cloned(),
-            importer: Some(format!("tintlab-measure {} CSV import", env!("CARGO_PKG_VERSION"))),
+            importer: Some(format!(
+                "tintlab-measure {} CSV import",
+                env!("CARGO_PKG_VERSION")
+            )),
             source_files,
             notes,
         },
@@ -360,13 +460,17 @@ mod tests {
     use super::*;
 
     fn csv_text(with_row: bool) -> String {
-        let mut s = String::from("# name = test milk\n# thickness_mm = 12.5\n# reflectance_convention = device_45_0\nr_mm,blue,cyan,green,orange,red\n");
+        let mut s = String::from(
+            "# name = test milk\n# thickness_mm = 12.5\n# reflectance_convention = device_45_0\nr_mm,blue,cyan,green,orange,red\n",
+        );
         if with_row {
             s += "reflectance,0.61,0.6,0.59,0.58,0.57\n";
         }
         for i in 0..40 {
             let r = 0.9 + 0.1 * i as f64;
-            let v: Vec<String> = (1..=5).map(|k| format!("{:e}", (-(k as f64) * 0.3 * r).exp() / r)).collect();
+            let v: Vec<String> = (1..=5)
+                .map(|k| format!("{:e}", (-(k as f64) * 0.3 * r).exp() / r))
+                .collect();
             s += &format!("{r},{}\n", v.join(","));
         }
         s
@@ -386,7 +490,11 @@ mod tests {
         let e = |s: &str| parse_profile_csv(s).unwrap_err().to_string();
         assert!(e(&t.replace(",red\n", "\n")).contains("missing band column(s) red"));
         let short_row = t.replacen("\n1.9,", "\n1.9,1,", 1);
-        assert!(e(&short_row).contains("fields but the header has 6"), "{}", e(&short_row));
+        assert!(
+            e(&short_row).contains("fields but the header has 6"),
+            "{}",
+            e(&short_row)
+        );
         assert!(e(&t.replace("r_mm,blue", "radius,blue")).contains("first column must be r_mm"));
         assert!(e(&t.replace("orange,red", "orange,rouge")).contains("unknown column 'rouge'"));
         assert!(e(&t.replace("1.9,", "x,")).contains("'x' is not a number"));
@@ -397,18 +505,31 @@ mod tests {
     #[test]
     fn band_values_and_spectrum_files() {
         let bands = BandSet::shipped();
-        let f = parse_reflectance_csv("band,reflectance_percent\nblue,50\ncyan,51\ngreen,52\norange,53\nred,54\n", &bands).unwrap();
+        let f = parse_reflectance_csv(
+            "band,reflectance_percent\nblue,50\ncyan,51\ngreen,52\norange,53\nred,54\n",
+            &bands,
+        )
+        .unwrap();
         assert_eq!(f.convention, ReflectanceConvention::NormalDiffuseSce);
         assert!((f.values[&Band::Red] - 0.54).abs() < 1e-12);
-        let mut spec = String::from("# reflectance_convention = normal_diffuse_sce\nwavelength_nm,reflectance\n");
+        let mut spec = String::from(
+            "# reflectance_convention = normal_diffuse_sce\nwavelength_nm,reflectance\n",
+        );
         for l in (400..=700).step_by(10) {
             spec += &format!("{l},0.3\n");
         }
         let f = parse_reflectance_csv(&spec, &bands).unwrap();
         assert!(f.from_spectrum && (f.values[&Band::Green] - 0.3).abs() < 1e-12);
-        let e = parse_reflectance_csv("band,reflectance\nblue,0.5\n", &bands).unwrap_err().to_string();
-        assert!(e.contains("missing band(s) cyan, green, orange, red"), "{e}");
-        let e = parse_reflectance_csv("band,reflectance\nblue,50\n", &bands).unwrap_err().to_string();
+        let e = parse_reflectance_csv("band,reflectance\nblue,0.5\n", &bands)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("missing band(s) cyan, green, orange, red"),
+            "{e}"
+        );
+        let e = parse_reflectance_csv("band,reflectance\nblue,50\n", &bands)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("reflectance_percent"), "{e}");
     }
 
@@ -417,17 +538,38 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("milk.csv");
         std::fs::write(&p, csv_text(false)).unwrap();
-        let err = import_profile_csv(&p, &PlainOptions::default()).unwrap_err().to_string();
-        assert!(err.contains("milk.csv") && err.contains("gives no reflectance"), "{err}");
-        std::fs::write(default_side_file(&p), "band,reflectance\nblue,0.5\ncyan,0.5\ngreen,0.5\norange,0.5\nred,0.5\n").unwrap();
+        let err = import_profile_csv(&p, &PlainOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("milk.csv") && err.contains("gives no reflectance"),
+            "{err}"
+        );
+        std::fs::write(
+            default_side_file(&p),
+            "band,reflectance\nblue,0.5\ncyan,0.5\ngreen,0.5\norange,0.5\nred,0.5\n",
+        )
+        .unwrap();
         let m = import_profile_csv(&p, &PlainOptions::default()).unwrap();
-        assert_eq!(m.reflectance_convention, ReflectanceConvention::NormalDiffuseSce);
+        assert_eq!(
+            m.reflectance_convention,
+            ReflectanceConvention::NormalDiffuseSce
+        );
         assert_eq!(m.thickness_mm, Some(12.5));
         assert_eq!(m.provenance.source_files.len(), 2);
         std::fs::write(&p, csv_text(false).replace("# thickness_mm = 12.5\n", "")).unwrap();
-        let err = import_profile_csv(&p, &PlainOptions::default()).unwrap_err().to_string();
+        let err = import_profile_csv(&p, &PlainOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("thickness missing"), "{err}");
-        let m = import_profile_csv(&p, &PlainOptions { thickness_mm: Some(None), ..Default::default() }).unwrap();
+        let m = import_profile_csv(
+            &p,
+            &PlainOptions {
+                thickness_mm: Some(None),
+                ..Default::default()
+            },
+        )
+        .unwrap();
         assert_eq!(m.thickness_mm, None);
     }
 }

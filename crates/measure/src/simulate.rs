@@ -29,25 +29,42 @@ use tintlab_model::{Band, BANDS};
 use crate::error::{MeasureError, Result};
 use crate::hdr::{merge_stack, CameraSettings};
 use crate::image::{write_exr, write_frame, Frame, Rect};
-use crate::manifest::{BandCapture, Calibration, CaptureManifest, FrameSpec, Geometry, ImageSource, ScanDirection, ThicknessSpec, MANIFEST_VERSION};
+use crate::manifest::{
+    BandCapture, Calibration, CaptureManifest, FrameSpec, Geometry, ImageSource, ScanDirection,
+    ThicknessSpec, MANIFEST_VERSION,
+};
 
 /// A radial profile table, interpolated log-linearly between positive entries (linearly next to
-/// zeros); 0 beyond its last radius, its first value before its first radius.
+/// zeros); its first value before its first radius. Beyond its last radius it is 0, or, with
+/// `tail_slope_per_mm`, continues as eq. 8's asymptote R ~ exp(slope r) / r.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RadialTable {
     pub r_mm: Vec<f64>,
     pub value: Vec<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tail_slope_per_mm: Option<f64>,
 }
 
 impl RadialTable {
     pub fn new(r_mm: Vec<f64>, value: Vec<f64>) -> Result<RadialTable> {
         if r_mm.len() != value.len() || r_mm.len() < 2 {
-            return Err(MeasureError::Invalid("a radial table needs at least two (r, value) pairs".into()));
+            return Err(MeasureError::Invalid(
+                "a radial table needs at least two (r, value) pairs".into(),
+            ));
         }
-        if r_mm.windows(2).any(|w| !(w[1] > w[0])) || r_mm.iter().chain(&value).any(|v| !v.is_finite()) || value.iter().any(|v| *v < 0.0) {
-            return Err(MeasureError::Invalid("a radial table needs increasing finite radii and finite values >= 0".into()));
+        if r_mm.windows(2).any(|w| !(w[1] > w[0]))
+            || r_mm.iter().chain(&value).any(|v| !v.is_finite())
+            || value.iter().any(|v| *v < 0.0)
+        {
+            return Err(MeasureError::Invalid(
+                "a radial table needs increasing finite radii and finite values >= 0".into(),
+            ));
         }
-        Ok(RadialTable { r_mm, value })
+        Ok(RadialTable {
+            r_mm,
+            value,
+            tail_slope_per_mm: None,
+        })
     }
 
     pub fn eval(&self, r: f64) -> f64 {
@@ -56,10 +73,20 @@ impl RadialTable {
             return self.value[0];
         }
         if r > self.r_mm[n - 1] {
-            return 0.0;
+            return match self.tail_slope_per_mm {
+                Some(k) => {
+                    self.value[n - 1] * self.r_mm[n - 1] / r * (k * (r - self.r_mm[n - 1])).exp()
+                }
+                None => 0.0,
+            };
         }
         let i = self.r_mm.partition_point(|x| *x < r).max(1);
-        let (r0, r1, v0, v1) = (self.r_mm[i - 1], self.r_mm[i], self.value[i - 1], self.value[i]);
+        let (r0, r1, v0, v1) = (
+            self.r_mm[i - 1],
+            self.r_mm[i],
+            self.value[i - 1],
+            self.value[i],
+        );
         let t = (r - r0) / (r1 - r0);
         if v0 > 0.0 && v1 > 0.0 {
             (v0.ln() + t * (v1.ln() - v0.ln())).exp()
@@ -122,10 +149,18 @@ impl DeviceSim {
         }
         let fx = (0.5 / mm_per_px).round().max(1.0);
         let fy = (height / 2) as f64;
-        let side = ((10.0 / mm_per_px) as usize).min(height / 2).min(width / 2).max(4);
+        let side = ((10.0 / mm_per_px) as usize)
+            .min(height / 2)
+            .min(width / 2)
+            .max(4);
         let rp = (height / 10).max(2);
         let m = (height / 30).max(1);
-        let corners = [(m, m), (width - rp - m, m), (m, height - rp - m), (width - rp - m, height - rp - m)];
+        let corners = [
+            (m, m),
+            (width - rp - m, m),
+            (m, height - rp - m),
+            (width - rp - m, height - rp - m),
+        ];
         Ok(DeviceSim {
             width_px: width,
             height_px: height,
@@ -137,8 +172,21 @@ impl DeviceSim {
                 scan_direction: ScanDirection::PlusX,
                 first_usable_mm: 0.9,
                 max_r_mm: None,
-                sample_patch: Rect { x: (width - side) / 2, y: (height - side) / 2, width: side, height: side },
-                reference_patches: corners.iter().map(|&(x, y)| Rect { x, y, width: rp, height: rp }).collect(),
+                sample_patch: Rect {
+                    x: (width - side) / 2,
+                    y: (height - side) / 2,
+                    width: side,
+                    height: side,
+                },
+                reference_patches: corners
+                    .iter()
+                    .map(|&(x, y)| Rect {
+                        x,
+                        y,
+                        width: rp,
+                        height: rp,
+                    })
+                    .collect(),
             },
             reference_reflectance: 0.9,
             calibration_reflectance: [0.5; 5],
@@ -160,7 +208,13 @@ pub struct CameraSim {
 
 impl Default for CameraSim {
     fn default() -> Self {
-        CameraSim { gain_e_per_dn: 0.6, read_noise_e: 8.0, full_well_e: 40000.0, black_level_dn: 100.0, noise_scale: 1.0 }
+        CameraSim {
+            gain_e_per_dn: 0.6,
+            read_noise_e: 8.0,
+            full_well_e: 40000.0,
+            black_level_dn: 100.0,
+            noise_scale: 1.0,
+        }
     }
 }
 
@@ -226,7 +280,15 @@ fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
 }
 
 /// Expose a radiance map (electrons per second) as a stack of frames.
-fn expose(rate: &[f64], w: usize, h: usize, frames: usize, ratio: f64, cam: &CameraSim, rng: &mut Xoshiro256PlusPlus) -> Vec<(Frame, f64)> {
+fn expose(
+    rate: &[f64],
+    w: usize,
+    h: usize,
+    frames: usize,
+    ratio: f64,
+    cam: &CameraSim,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Vec<(Frame, f64)> {
     let max_rate = rate.iter().cloned().fold(0.0, f64::max).max(1e-30);
     // The shortest exposure puts the brightest pixel at 70 % of full well.
     let t0 = 0.7 * cam.full_well_e / max_rate;
@@ -237,18 +299,35 @@ fn expose(rate: &[f64], w: usize, h: usize, frames: usize, ratio: f64, cam: &Cam
                 .iter()
                 .map(|&r| {
                     let e = r * t;
-                    let e = (e + cam.noise_scale * e.sqrt() * normal(rng)).max(0.0).min(cam.full_well_e);
-                    let dn = e / cam.gain_e_per_dn + cam.black_level_dn + cam.noise_scale * cam.read_noise_e / cam.gain_e_per_dn * normal(rng);
+                    let e = (e + cam.noise_scale * e.sqrt() * normal(rng))
+                        .max(0.0)
+                        .min(cam.full_well_e);
+                    let dn = e / cam.gain_e_per_dn
+                        + cam.black_level_dn
+                        + cam.noise_scale * cam.read_noise_e / cam.gain_e_per_dn * normal(rng);
                     dn.round().clamp(0.0, 65535.0) as u16
                 })
                 .collect();
-            (Frame { width: w, height: h, data }, t)
+            (
+                Frame {
+                    width: w,
+                    height: h,
+                    data,
+                },
+                t,
+            )
         })
         .collect()
 }
 
 /// Write a stack (or its merged EXR) and return the manifest's image source.
-fn store(stack: Vec<(Frame, f64)>, out: &Path, rel: &str, opts: &SimOptions, camera: &CameraSettings) -> Result<ImageSource> {
+fn store(
+    stack: Vec<(Frame, f64)>,
+    out: &Path,
+    rel: &str,
+    opts: &SimOptions,
+    camera: &CameraSettings,
+) -> Result<ImageSource> {
     match opts.format {
         OutputFormat::Exr => {
             let img = merge_stack(&stack, camera)?;
@@ -257,12 +336,19 @@ fn store(stack: Vec<(Frame, f64)>, out: &Path, rel: &str, opts: &SimOptions, cam
             Ok(ImageSource::Exr(name))
         }
         fmt => {
-            let ext = if fmt == OutputFormat::Png { "png" } else { "tif" };
+            let ext = if fmt == OutputFormat::Png {
+                "png"
+            } else {
+                "tif"
+            };
             let mut frames = Vec::new();
             for (k, (f, t)) in stack.iter().enumerate() {
                 let name = format!("{rel}_{k}.{ext}");
                 write_frame(&out.join(&name), f)?;
-                frames.push(FrameSpec { file: name, exposure_s: *t });
+                frames.push(FrameSpec {
+                    file: name,
+                    exposure_s: *t,
+                });
             }
             Ok(ImageSource::Stack { frames })
         }
@@ -273,35 +359,54 @@ fn store(stack: Vec<(Frame, f64)>, out: &Path, rel: &str, opts: &SimOptions, cam
 /// `capture.toml` manifest and a `truth.json` with what was simulated.
 pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Result<SimRecord> {
     for b in BANDS {
-        let t = sample.bands.get(&b).ok_or_else(|| MeasureError::Invalid(format!("the simulated sample has no band {b}")))?;
+        let t = sample.bands.get(&b).ok_or_else(|| {
+            MeasureError::Invalid(format!("the simulated sample has no band {b}"))
+        })?;
         if !(t.reflectance.is_finite() && t.reflectance >= 0.0) {
-            return Err(MeasureError::Invalid(format!("band {b}: reflectance {} is not a valid reflectance", t.reflectance)));
+            return Err(MeasureError::Invalid(format!(
+                "band {b}: reflectance {} is not a valid reflectance",
+                t.reflectance
+            )));
         }
     }
     if !(opts.camera.noise_scale.is_finite() && opts.camera.noise_scale >= 0.0) {
-        return Err(MeasureError::Invalid(format!("noise scale {} must be >= 0", opts.camera.noise_scale)));
+        return Err(MeasureError::Invalid(format!(
+            "noise scale {} must be >= 0",
+            opts.camera.noise_scale
+        )));
     }
     if !(opts.led_drift.is_finite() && (0.0..0.5).contains(&opts.led_drift)) {
-        return Err(MeasureError::Invalid(format!("LED drift {} must be in [0, 0.5)", opts.led_drift)));
+        return Err(MeasureError::Invalid(format!(
+            "LED drift {} must be in [0, 0.5)",
+            opts.led_drift
+        )));
     }
     if opts.profile_frames == 0 || opts.reflectance_frames == 0 || !(opts.exposure_ratio >= 1.0) {
-        return Err(MeasureError::Invalid("a stack needs at least one frame and an exposure ratio >= 1".into()));
+        return Err(MeasureError::Invalid(
+            "a stack needs at least one frame and an exposure ratio >= 1".into(),
+        ));
     }
     std::fs::create_dir_all(out.join("calibration")).map_err(|e| MeasureError::io(out, e))?;
     let d = &opts.device;
     let g = &d.geometry;
     let (w, h) = (d.width_px, d.height_px);
-    let camera = CameraSettings { black_level_dn: opts.camera.black_level_dn, saturation_dn: 65535.0 };
+    let camera = CameraSettings {
+        black_level_dn: opts.camera.black_level_dn,
+        saturation_dn: 65535.0,
+    };
     let eta = sample.eta;
     let ft0 = 1.0 - tintlab_optics::fresnel::reflectance(1.0, eta, 1.0);
-    let ft45 = 1.0 - tintlab_optics::fresnel::reflectance(1.0, eta, std::f64::consts::FRAC_1_SQRT_2);
+    let ft45 =
+        1.0 - tintlab_optics::fresnel::reflectance(1.0, eta, std::f64::consts::FRAC_1_SQRT_2);
     let cos45 = std::f64::consts::FRAC_1_SQRT_2;
     let pi = std::f64::consts::PI;
 
     let results: Vec<Result<(Band, BandCapture, ImageSource, f64)>> = BANDS
         .par_iter()
         .map(|&band| {
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(opts.seed ^ (0x9E37_79B9_7F4A_7C15u64.wrapping_mul(band.index() as u64 + 1)));
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(
+                opts.seed ^ (0x9E37_79B9_7F4A_7C15u64.wrapping_mul(band.index() as u64 + 1)),
+            );
             let truth = &sample.bands[&band];
             let drift = 1.0 + opts.led_drift * (2.0 * rng.random::<f64>() - 1.0);
             // LED intensities in electrons per second at the brightest point; arbitrary but
@@ -309,7 +414,11 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
             let i_refl = 2.0e6 * (0.7 + 0.6 * rng.random::<f64>());
             let i_prof = 5.0e6 * (0.7 + 0.6 * rng.random::<f64>());
             let illum = |x: usize| 1.0 + d.illumination_gradient * (0.5 - x as f64 / w as f64);
-            let in_ref = |x: usize, y: usize| g.reference_patches.iter().any(|r| x >= r.x && x < r.x + r.width && y >= r.y && y < r.y + r.height);
+            let in_ref = |x: usize, y: usize| {
+                g.reference_patches
+                    .iter()
+                    .any(|r| x >= r.x && x < r.x + r.width && y >= r.y && y < r.y + r.height)
+            };
             let rho_c = d.calibration_reflectance[band.index()];
             let mut sample_rate = vec![0.0; w * h];
             let mut cal_rate = vec![0.0; w * h];
@@ -317,7 +426,10 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
                 for x in 0..w {
                     let base = i_refl * illum(x) * cos45 / pi;
                     let (s, c) = if in_ref(x, y) {
-                        (base * drift * d.reference_reflectance, base * d.reference_reflectance)
+                        (
+                            base * drift * d.reference_reflectance,
+                            base * d.reference_reflectance,
+                        )
                     } else {
                         (base * drift * ft0 * ft45 * truth.reflectance, base * rho_c)
                     };
@@ -342,22 +454,61 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
                 }
             }
             let cam = &opts.camera;
-            let p = store(expose(&prof_rate, w, h, opts.profile_frames, opts.exposure_ratio, cam, &mut rng), out, &format!("{band}_profile"), opts, &camera)?;
+            let p = store(
+                expose(
+                    &prof_rate,
+                    w,
+                    h,
+                    opts.profile_frames,
+                    opts.exposure_ratio,
+                    cam,
+                    &mut rng,
+                ),
+                out,
+                &format!("{band}_profile"),
+                opts,
+                &camera,
+            )?;
             let r = store(
-                expose(&sample_rate, w, h, opts.reflectance_frames, opts.exposure_ratio.min(2.0), cam, &mut rng),
+                expose(
+                    &sample_rate,
+                    w,
+                    h,
+                    opts.reflectance_frames,
+                    opts.exposure_ratio.min(2.0),
+                    cam,
+                    &mut rng,
+                ),
                 out,
                 &format!("{band}_reflectance"),
                 opts,
                 &camera,
             )?;
             let c = store(
-                expose(&cal_rate, w, h, opts.reflectance_frames, opts.exposure_ratio.min(2.0), cam, &mut rng),
+                expose(
+                    &cal_rate,
+                    w,
+                    h,
+                    opts.reflectance_frames,
+                    opts.exposure_ratio.min(2.0),
+                    cam,
+                    &mut rng,
+                ),
                 out,
                 &format!("calibration/{band}_reflectance"),
                 opts,
                 &camera,
             )?;
-            Ok((band, BandCapture { profile: p, reflectance: r, fit_range_mm: None }, c, drift))
+            Ok((
+                band,
+                BandCapture {
+                    profile: p,
+                    reflectance: r,
+                    fit_range_mm: None,
+                },
+                c,
+                drift,
+            ))
         })
         .collect();
     let mut bands = BTreeMap::new();
@@ -386,12 +537,16 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
         geometry: g.clone(),
         calibration: Calibration {
             id: Some(format!("simulated-calibration-seed-{}", opts.seed)),
-            target_reflectance: BANDS.iter().map(|b| (b.name().to_string(), d.calibration_reflectance[b.index()])).collect(),
+            target_reflectance: BANDS
+                .iter()
+                .map(|b| (b.name().to_string(), d.calibration_reflectance[b.index()]))
+                .collect(),
             images: cal_images,
         },
         bands,
     };
-    let text = toml::to_string(&manifest).map_err(|e| MeasureError::Invalid(format!("cannot write the manifest: {e}")))?;
+    let text = toml::to_string(&manifest)
+        .map_err(|e| MeasureError::Invalid(format!("cannot write the manifest: {e}")))?;
     let header = "# Capture rendered by the tintlab device simulator (tintlab simulate capture).\n# truth.json beside this file holds what was simulated.\n";
     let mpath = out.join("capture.toml");
     std::fs::write(&mpath, format!("{header}{text}")).map_err(|e| MeasureError::io(&mpath, e))?;
@@ -403,7 +558,11 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
         note: "profile source treated as a pencil beam at the fibre centre (the 1 mm fibre disk is not convolved)".into(),
     };
     let tpath = out.join("truth.json");
-    std::fs::write(&tpath, serde_json::to_string_pretty(&record).expect("serialisable") + "\n").map_err(|e| MeasureError::io(&tpath, e))?;
+    std::fs::write(
+        &tpath,
+        serde_json::to_string_pretty(&record).expect("serialisable") + "\n",
+    )
+    .map_err(|e| MeasureError::io(&tpath, e))?;
     Ok(record)
 }
 

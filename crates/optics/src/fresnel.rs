@@ -121,6 +121,7 @@ pub fn moment_exact(n: u32, eta: f64) -> f64 {
 
 /// Adaptive Simpson quadrature of a smooth integrand on [a, b] to absolute error `tol`.
 fn adaptive_simpson(f: &dyn Fn(f64) -> f64, a: f64, b: f64, tol: f64) -> f64 {
+    #[allow(clippy::too_many_arguments)] // the recursion carries its cached samples
     fn step(
         f: &dyn Fn(f64) -> f64,
         a: f64,

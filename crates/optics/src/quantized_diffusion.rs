@@ -17,7 +17,7 @@
 //! stays within 0.01 % of the continuous-time limit everywhere tested ([`TimeQuadrature`]).
 //!
 //! The depth weight wR sums, over the sources and their mirror images, the Fresnel-weighted
-//! exitance C_phi phi + C_E E ([dEI] eq. 8-12 and section 5): see [`depth_weights`]. Boundaries
+//! exitance C_phi phi + C_E E ([dEI] eq. 8-12 and section 5): see `depth_weights`. Boundaries
 //! are extrapolated to z_b = 2 A D; a slab of thickness d uses the multipole image series
 //! (Donner & Jensen 2005; poles j = -N..N at m_r = 2j(d + 2 z_b), m_v = 2j(d + 2 z_b) - 2 z_b,
 //! N chosen per time so that every image within 9 standard deviations counts: a fixed N = 5
@@ -32,10 +32,10 @@
 //! carries a single factor a' (all scattering orders, including the first, are diffused), and
 //! the profile is per unit power *transmitted into* the medium (the paper's dPhi_t in eq. 1). The
 //! reflectance per unit incident power is `total() * fresnel::transmittance(1, eta, 1)`; it is
-//! within 4.1 % of adding-doubling for albedo >= 0.9 and optical thickness >= 1.
+//! within 3.8 % of adding-doubling for albedo >= 0.9 and optical thickness >= 1.
 //!
 //! Numerics: the depth integrals are products exp(.) * erfc(.) that overflow when written
-//! naively; every such term is evaluated as erfcx(k) * exp(e) with e <= 0 (see [`depth_weights`]),
+//! naively; every such term is evaluated as erfcx(k) * exp(e) with e <= 0 (see `depth_weights`),
 //! so no intermediate exceeds 1, and the model agrees with 250-digit arithmetic to 4e-14 for
 //! albedo 0.01 to 0.99999, optical thickness 0.01 to semi-infinite and r up to 50 mm
 //! (tests/qd_limits.rs, tests/qd_stability.rs).
@@ -43,6 +43,7 @@
 use crate::error::{check_range, OpticsError};
 use crate::fresnel::{BoundaryConstants, MomentMethod};
 use crate::special::{erf, erfcx};
+use std::cell::Cell;
 use std::f64::consts::PI;
 
 /// The silicone index the paper measured (section 4).
@@ -274,7 +275,7 @@ impl QuantizedDiffusion {
                 expected: "the first time-bin edge must be within (0, 1] mean free paths",
             });
         }
-        let boundary = BoundaryConstants::new(params.eta, options.moments);
+        let boundary = boundary_constants(params.eta, options.moments);
         let s = params.sigma_t_per_mm;
         let a = params.albedo;
         let sigma_a = s * (1.0 - a);
@@ -460,11 +461,28 @@ impl QuantizedDiffusion {
     }
 }
 
+/// The boundary constants for `eta`, remembered per thread for the last index asked for: their
+/// quadrature costs more than the rest of a model's set-up (37 us of about 60 us), and a fit
+/// rebuilds the model for many materials at one index.
+fn boundary_constants(eta: f64, method: MomentMethod) -> BoundaryConstants {
+    thread_local! {
+        static LAST: Cell<Option<(u64, MomentMethod, BoundaryConstants)>> = const { Cell::new(None) };
+    }
+    LAST.with(|last| match last.get() {
+        Some((bits, m, b)) if bits == eta.to_bits() && m == method => b,
+        _ => {
+            let b = BoundaryConstants::new(eta, method);
+            last.set(Some((eta.to_bits(), method, b)));
+            b
+        }
+    })
+}
+
 /// wR(v) of a slab between extrapolated boundaries z = -z_b and z = d + z_b (width L = d + 2 z_b).
 ///
 /// Two exact representations of the same Green's function, each used where it converges fast:
 /// - v <= L^2: the multipole image sum (optics.md; Donner & Jensen 2005) over poles j = -N..N,
-///     sum_j C_phi [w_phi(0, d, m_r) - w_phi(0, d, -m_v)] + C_E [w_E(0, d, m_r) + w_E(0, d, -m_v)];
+///   sum_j C_phi [w_phi(0, d, m_r) - w_phi(0, d, -m_v)] + C_E [w_E(0, d, m_r) + w_E(0, d, -m_v)];
 /// - v > L^2: its Poisson-summed form, the slab's eigenmodes sin(k_n (z + z_b)), k_n = n pi / L,
 ///   each decaying as exp(-k_n^2 v / 2). Late in time the images cancel each other to many digits
 ///   (the slab's fluence falls exponentially while each image's Gaussian only falls like v^-1/2),

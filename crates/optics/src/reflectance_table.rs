@@ -111,13 +111,25 @@ pub struct Grid {
 }
 
 impl Grid {
-    pub fn new(n_albedo: usize, albedo_max: f64, n_tau: usize, tau_min: f64, tau_max_finite: f64) -> Result<Self, OpticsError> {
+    pub fn new(
+        n_albedo: usize,
+        albedo_max: f64,
+        n_tau: usize,
+        tau_min: f64,
+        tau_max_finite: f64,
+    ) -> Result<Self, OpticsError> {
         if n_albedo < 4 || n_tau < 4 {
             return Err(OpticsError::Other(format!(
                 "a table needs at least 4 nodes per axis (got {n_albedo} albedo x {n_tau} optical thickness)"
             )));
         }
-        crate::error::check_range("albedo_max", albedo_max, 0.5, 1.0 - 1e-12, "the top albedo node, in [0.5, 1)")?;
+        crate::error::check_range(
+            "albedo_max",
+            albedo_max,
+            0.5,
+            1.0 - 1e-12,
+            "the top albedo node, in [0.5, 1)",
+        )?;
         if !(tau_min > 0.0 && tau_max_finite > tau_min && tau_max_finite.is_finite()) {
             return Err(OpticsError::Other(format!(
                 "optical thickness range {tau_min} .. {tau_max_finite}: need 0 < min < max < infinity"
@@ -126,7 +138,15 @@ impl Grid {
         let s_min = (1.0 - albedo_max).sqrt();
         let ln_tau_min = tau_min.ln();
         let ln_tau_step = (tau_max_finite.ln() - ln_tau_min) / (n_tau - 2) as f64;
-        let mut g = Grid { n_albedo, s_min, n_tau, ln_tau_min, ln_tau_step, albedo: vec![], optical_thickness: vec![] };
+        let mut g = Grid {
+            n_albedo,
+            s_min,
+            n_tau,
+            ln_tau_min,
+            ln_tau_step,
+            albedo: vec![],
+            optical_thickness: vec![],
+        };
         g.albedo = (0..n_albedo).map(|i| g.albedo_at(i)).collect();
         g.optical_thickness = (0..n_tau).map(|j| g.tau_at(j)).collect();
         Ok(g)
@@ -205,21 +225,54 @@ pub struct ReflectanceTables {
     pub grid: Grid,
     pub build: BuildInfo,
     pub tables: BTreeMap<Convention, Table>,
+    /// Per convention, the interpolated quantity at every node (derived on first use).
+    #[serde(skip)]
+    scaled_cache: ScaledCache,
+}
+
+/// Derived data, not part of a table's identity (equal whether or not it has been computed).
+#[derive(Debug, Clone, Default)]
+struct ScaledCache([std::sync::OnceLock<Vec<Vec<f64>>>; 2]);
+
+impl PartialEq for ScaledCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// The tables shipped in `data/tables/reflectance_tables.json`, embedded at compile time and
+/// parsed on first use (a few milliseconds), so no caller ever waits for a simulation or a file.
+pub fn shipped() -> Result<&'static ReflectanceTables, OpticsError> {
+    static SHIPPED: std::sync::OnceLock<Result<ReflectanceTables, OpticsError>> =
+        std::sync::OnceLock::new();
+    SHIPPED
+        .get_or_init(|| {
+            ReflectanceTables::from_json(include_str!(
+                "../../../data/tables/reflectance_tables.json"
+            ))
+        })
+        .as_ref()
+        .map_err(Clone::clone)
 }
 
 impl ReflectanceTables {
     /// Parse and validate a table file's text.
     pub fn from_json(text: &str) -> Result<Self, OpticsError> {
-        let t: ReflectanceTables = serde_json::from_str(text)
-            .map_err(|e| OpticsError::Other(format!("reflectance table file does not parse: {e}")))?;
+        let t: ReflectanceTables = serde_json::from_str(text).map_err(|e| {
+            OpticsError::Other(format!("reflectance table file does not parse: {e}"))
+        })?;
         t.validate()?;
         Ok(t)
     }
 
     /// Load a table file (e.g. `data/tables/reflectance_tables.json`).
     pub fn load(path: &Path) -> Result<Self, OpticsError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| OpticsError::Other(format!("cannot read reflectance tables {}: {e}", path.display())))?;
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            OpticsError::Other(format!(
+                "cannot read reflectance tables {}: {e}",
+                path.display()
+            ))
+        })?;
         Self::from_json(&text).map_err(|e| OpticsError::Other(format!("{}: {e}", path.display())))
     }
 
@@ -230,7 +283,10 @@ impl ReflectanceTables {
     /// Check the layout: format, version, sizes, finite values.
     pub fn validate(&self) -> Result<(), OpticsError> {
         if self.format != FORMAT_NAME {
-            return Err(OpticsError::Other(format!("not a reflectance table file (format {:?})", self.format)));
+            return Err(OpticsError::Other(format!(
+                "not a reflectance table file (format {:?})",
+                self.format
+            )));
         }
         if self.format_version != FORMAT_VERSION {
             return Err(OpticsError::Other(format!(
@@ -247,19 +303,52 @@ impl ReflectanceTables {
             && g.ln_tau_step.is_finite()
             && g.ln_tau_step > 0.0;
         if !params_ok || g.albedo.len() != g.n_albedo || g.optical_thickness.len() != g.n_tau {
-            return Err(OpticsError::Other("reflectance table grid is malformed (counts, s_min or ln tau step)".into()));
+            return Err(OpticsError::Other(
+                "reflectance table grid is malformed (counts, s_min or ln tau step)".into(),
+            ));
         }
         for c in Convention::ALL {
-            let t = self.tables.get(&c).ok_or_else(|| OpticsError::Other(format!("reflectance tables lack the {c} table")))?;
-            let rows_ok = |n: usize, mut lens: std::vec::IntoIter<usize>| n == g.n_albedo && lens.all(|l| l == g.n_tau);
-            if !rows_ok(t.reflectance.len(), t.reflectance.iter().map(Vec::len).collect::<Vec<_>>().into_iter())
-                || !rows_ok(t.std_error.len(), t.std_error.iter().map(Vec::len).collect::<Vec<_>>().into_iter())
-                || !rows_ok(t.photons.len(), t.photons.iter().map(Vec::len).collect::<Vec<_>>().into_iter())
-            {
-                return Err(OpticsError::Other(format!("the {c} table does not have {} x {} entries", g.n_albedo, g.n_tau)));
+            let t = self.tables.get(&c).ok_or_else(|| {
+                OpticsError::Other(format!("reflectance tables lack the {c} table"))
+            })?;
+            let rows_ok = |n: usize, mut lens: std::vec::IntoIter<usize>| {
+                n == g.n_albedo && lens.all(|l| l == g.n_tau)
+            };
+            if !rows_ok(
+                t.reflectance.len(),
+                t.reflectance
+                    .iter()
+                    .map(Vec::len)
+                    .collect::<Vec<_>>()
+                    .into_iter(),
+            ) || !rows_ok(
+                t.std_error.len(),
+                t.std_error
+                    .iter()
+                    .map(Vec::len)
+                    .collect::<Vec<_>>()
+                    .into_iter(),
+            ) || !rows_ok(
+                t.photons.len(),
+                t.photons
+                    .iter()
+                    .map(Vec::len)
+                    .collect::<Vec<_>>()
+                    .into_iter(),
+            ) {
+                return Err(OpticsError::Other(format!(
+                    "the {c} table does not have {} x {} entries",
+                    g.n_albedo, g.n_tau
+                )));
             }
-            if t.reflectance.iter().flatten().any(|v| !v.is_finite() || *v < 0.0) {
-                return Err(OpticsError::Other(format!("the {c} table holds a negative or non-finite reflectance")));
+            if t.reflectance
+                .iter()
+                .flatten()
+                .any(|v| !v.is_finite() || *v < 0.0)
+            {
+                return Err(OpticsError::Other(format!(
+                    "the {c} table holds a negative or non-finite reflectance"
+                )));
             }
         }
         Ok(())
@@ -269,46 +358,119 @@ impl ReflectanceTables {
         &self.tables[&convention]
     }
 
+    /// The interpolated quantity of every node (see [`Self::scaled_node`]), computed once.
+    fn scaled(&self, convention: Convention) -> &[Vec<f64>] {
+        let cache = match convention {
+            Convention::Device45_0 => &self.scaled_cache.0[0],
+            Convention::NormalDiffuseSce => &self.scaled_cache.0[1],
+        };
+        cache.get_or_init(|| {
+            let t = self.table(convention);
+            t.reflectance
+                .iter()
+                .map(|row| {
+                    row.iter()
+                        .enumerate()
+                        .map(|(j, &r)| {
+                            self.scaled_node(
+                                convention,
+                                r,
+                                self.grid.tau_at(j).unwrap_or(f64::INFINITY),
+                            )
+                        })
+                        .collect()
+                })
+                .collect()
+        })
+    }
+
+    /// What the interpolation runs on: q = (R - U(tau)) / (1 - e^-tau), the scattered reflectance
+    /// per unit of the slab's interaction probability. q is nearly constant for thin slabs (where R
+    /// itself is proportional to tau and Catmull-Rom in ln tau would bend it), tends to R for thick
+    /// ones, and keeps R's monotonicity in albedo (U does not depend on albedo).
+    fn scaled_node(&self, convention: Convention, r: f64, tau: f64) -> f64 {
+        (r - self.unscattered_reflectance(convention, tau)) / interaction_probability(tau)
+    }
+
     /// Interpolated reflectance at (albedo, optical thickness); `f64::INFINITY` = semi-infinite.
-    pub fn lookup(&self, convention: Convention, albedo: f64, optical_thickness: f64) -> Result<f64, OpticsError> {
-        crate::error::check_range("albedo", albedo, 0.0, 1.0, "the reduced albedo must be a number in [0, 1]")?;
+    pub fn lookup(
+        &self,
+        convention: Convention,
+        albedo: f64,
+        optical_thickness: f64,
+    ) -> Result<f64, OpticsError> {
+        crate::error::check_range(
+            "albedo",
+            albedo,
+            0.0,
+            1.0,
+            "the reduced albedo must be a number in [0, 1]",
+        )?;
         check_tau(optical_thickness)?;
-        let rows = &self.table(convention).reflectance;
-        let along_tau = self.tau_position(convention, optical_thickness);
+        let rows = self.scaled(convention);
+        let v = self.tau_coordinate(optical_thickness);
         let u = self.grid.albedo_coordinate(albedo);
-        Ok(catmull_rom(rows.len(), u, |i| along_tau.eval(&rows[i])))
+        let q = catmull_rom(rows.len(), u, |i| eval_1d(&rows[i], v));
+        Ok(self.unscattered_reflectance(convention, optical_thickness)
+            + interaction_probability(optical_thickness) * q)
     }
 
     /// The albedo whose interpolated reflectance at `optical_thickness` is `reflectance`.
-    pub fn invert(&self, convention: Convention, reflectance: f64, optical_thickness: f64) -> Result<f64, OpticsError> {
+    pub fn invert(
+        &self,
+        convention: Convention,
+        reflectance: f64,
+        optical_thickness: f64,
+    ) -> Result<f64, OpticsError> {
         if !reflectance.is_finite() {
-            return Err(OpticsError::InvalidParameter { name: "reflectance", value: reflectance, expected: "a finite reflectance" });
+            return Err(OpticsError::InvalidParameter {
+                name: "reflectance",
+                value: reflectance,
+                expected: "a finite reflectance",
+            });
         }
         check_tau(optical_thickness)?;
-        let column = self.column(convention, optical_thickness);
+        let tau_text = if optical_thickness.is_finite() {
+            format!("{optical_thickness}")
+        } else {
+            "infinite".to_string()
+        };
+        let p = interaction_probability(optical_thickness);
+        if p <= 0.0 {
+            return Err(OpticsError::Other(
+                "at optical thickness 0 the reflectance does not depend on the albedo: nothing to invert".into(),
+            ));
+        }
+        let unscattered = self.unscattered_reflectance(convention, optical_thickness);
+        let target = (reflectance - unscattered) / p;
+        let v = self.tau_coordinate(optical_thickness);
+        let column: Vec<f64> = self
+            .scaled(convention)
+            .iter()
+            .map(|row| eval_1d(row, v))
+            .collect();
         let u_top = self.grid.albedo_coordinate(1.0);
-        let lo = eval_1d(&column, 0.0);
-        let hi = eval_1d(&column, u_top);
-        let tau_text = if optical_thickness.is_finite() { format!("{optical_thickness}") } else { "infinite".to_string() };
-        if reflectance < lo || reflectance > hi {
+        let (lo, hi) = (eval_1d(&column, 0.0), eval_1d(&column, u_top));
+        if target < lo || target > hi {
             return Err(OpticsError::Other(format!(
                 "reflectance {reflectance} is outside what a slab of optical thickness {tau_text} can show in the {convention} \
-                 convention ({lo:.5} at albedo 0 to {hi:.5} at albedo 1): check the measurement, its convention and thickness"
+                 convention ({:.5} at albedo 0 to {:.5} at albedo 1): check the measurement, its convention and thickness",
+                unscattered + p * lo,
+                unscattered + p * hi
             )));
         }
-        // Nodes, then the extrapolated stretch to albedo 1: find the first bracketing segment.
+        // Nodes, then the extrapolated stretch to albedo 1: the first bracketing segment.
         let n = column.len();
         let mut knots: Vec<f64> = (0..n).map(|i| i as f64).collect();
         knots.push(u_top);
         for w in knots.windows(2) {
-            let (a, b) = (w[0], w[1]);
-            let (fa, fb) = (eval_1d(&column, a), eval_1d(&column, b));
-            if (fa - reflectance) * (fb - reflectance) <= 0.0 {
-                let (mut a, mut b, mut fa) = (a, b, fa);
+            let (mut a, mut b) = (w[0], w[1]);
+            let (mut fa, fb) = (eval_1d(&column, a) - target, eval_1d(&column, b) - target);
+            if fa * fb <= 0.0 {
                 for _ in 0..60 {
                     let m = 0.5 * (a + b);
-                    let fm = eval_1d(&column, m);
-                    if (fm - reflectance) * (fa - reflectance) <= 0.0 {
+                    let fm = eval_1d(&column, m) - target;
+                    if fm * fa <= 0.0 {
                         b = m;
                     } else {
                         a = m;
@@ -318,14 +480,10 @@ impl ReflectanceTables {
                 return Ok(self.grid.albedo_from_coordinate(0.5 * (a + b)));
             }
         }
-        // Unreachable for a continuous interpolant with lo <= R <= hi; say so rather than guess.
-        Err(OpticsError::Other(format!("no albedo found for reflectance {reflectance} at optical thickness {tau_text}")))
-    }
-
-    /// The reflectance of every albedo node at one optical thickness (interpolated along tau).
-    fn column(&self, convention: Convention, tau: f64) -> Vec<f64> {
-        let along_tau = self.tau_position(convention, tau);
-        self.table(convention).reflectance.iter().map(|row| along_tau.eval(row)).collect()
+        // Unreachable for a continuous interpolant with lo <= target <= hi; say so rather than guess.
+        Err(OpticsError::Other(format!(
+            "no albedo found for reflectance {reflectance} at optical thickness {tau_text}"
+        )))
     }
 
     /// The part of a convention's reflectance that never scattered: for the normal beam, light
@@ -345,44 +503,23 @@ impl ReflectanceTables {
         }
     }
 
-    fn tau_position(&self, convention: Convention, tau: f64) -> TauPosition {
+    /// Fractional node index on the optical-thickness axis: clamped to the first node below it
+    /// (q is constant there) and to the semi-infinite node above the last finite one.
+    fn tau_coordinate(&self, tau: f64) -> f64 {
         let g = &self.grid;
-        let tau_min = g.ln_tau_min.exp();
-        if tau < tau_min {
-            // Thin slabs: the scattered part is single scattering, proportional to tau; the
-            // unscattered part is exact.
-            TauPosition::Thin {
-                fraction: tau / tau_min,
-                unscattered_at_min: self.unscattered_reflectance(convention, tau_min),
-                unscattered: self.unscattered_reflectance(convention, tau),
-            }
-        } else if tau.is_finite() {
-            TauPosition::Node(((tau.ln() - g.ln_tau_min) / g.ln_tau_step).min((g.n_tau - 1) as f64))
+        if tau.is_finite() && tau > 0.0 {
+            ((tau.ln() - g.ln_tau_min) / g.ln_tau_step).clamp(0.0, (g.n_tau - 1) as f64)
+        } else if tau > 0.0 {
+            (g.n_tau - 1) as f64
         } else {
-            TauPosition::Node((g.n_tau - 1) as f64)
+            0.0
         }
     }
 }
 
-/// Where an optical thickness falls on the tau axis.
-#[derive(Debug, Clone, Copy)]
-enum TauPosition {
-    /// Below the first node: the unscattered part exactly, plus the scattered part of the first
-    /// node times tau / tau_min.
-    Thin { fraction: f64, unscattered_at_min: f64, unscattered: f64 },
-    /// Fractional node index (the semi-infinite node is the last).
-    Node(f64),
-}
-
-impl TauPosition {
-    fn eval(self, row: &[f64]) -> f64 {
-        match self {
-            TauPosition::Thin { fraction, unscattered_at_min, unscattered } => {
-                unscattered + (row[0] - unscattered_at_min).max(0.0) * fraction
-            }
-            TauPosition::Node(v) => eval_1d(row, v),
-        }
-    }
+/// Probability that light crossing the slab once at normal incidence interacts: 1 - e^-tau.
+fn interaction_probability(tau: f64) -> f64 {
+    -(-tau).exp_m1()
 }
 
 fn check_tau(tau: f64) -> Result<(), OpticsError> {
@@ -419,10 +556,17 @@ fn catmull_rom(n: usize, u: f64, get: impl Fn(usize) -> f64) -> f64 {
     let p1 = get(k);
     let p2 = get(k + 1);
     let p0 = if k == 0 { 2.0 * p1 - p2 } else { get(k - 1) };
-    let p3 = if k + 2 >= n { 2.0 * p2 - p1 } else { get(k + 2) };
+    let p3 = if k + 2 >= n {
+        2.0 * p2 - p1
+    } else {
+        get(k + 2)
+    };
     let t2 = t * t;
     let t3 = t2 * t;
-    0.5 * ((2.0 * p1) + (p2 - p0) * t + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 + (3.0 * p1 - p0 - 3.0 * p2 + p3) * t3)
+    0.5 * ((2.0 * p1)
+        + (p2 - p0) * t
+        + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2
+        + (3.0 * p1 - p0 - 3.0 * p2 + p3) * t3)
 }
 
 #[cfg(test)]

@@ -2,14 +2,13 @@
 //! function erfcx(x) = exp(x^2) erfc(x).
 //!
 //! Rust's std has none of them. We use the `puruspe` crate: its `erfcx` is a port of libcerf's
-//! (Chebyshev interpolants for moderate x, the asymptotic continued fraction for large x), which
+//! (Chebyshev interpolants for moderate x, the asymptotic expansion for large x), which
 //! stays accurate where exp(x^2) * erfc(x) computed naively overflows (x > 26) or loses every
 //! digit to underflow. `tests/special_erfcx.rs` checks all three against 40-digit mpmath values
 //! (`tests/fixtures/erfcx_mpmath.json`) from x = -5 to 1e6.
 //!
-//! The one job added here is [`exp_erfc`], the product exp(e) * erfc(k) that the quantized
-//! diffusion depth integrals need (d'Eon & Irving 2011, eq. 8 and its flux counterpart), without
-//! overflow for any k.
+//! The quantized-diffusion depth integrals (d'Eon & Irving 2011, eq. 8 and its flux counterpart)
+//! need erfc(k) exp(k^2 + e) with e <= 0; written as erfcx(k) exp(e) it cannot overflow for any k.
 
 /// The error function.
 #[inline]
@@ -30,18 +29,6 @@ pub fn erfc(x: f64) -> f64 {
 #[inline]
 pub fn erfcx(x: f64) -> f64 {
     puruspe::erfcx(x)
-}
-
-/// erfc(k) * exp(k^2 + e), evaluated as erfcx(k) * exp(e) so that large k (where exp(k^2)
-/// overflows and erfc(k) underflows) loses nothing. The diffusion weights are written with the
-/// exponent `e` that remains after the k^2 has been folded in, and it is never positive there.
-///
-/// Only valid for k >= 0, where erfcx(k) <= 1; negative k must be handled by the caller through
-/// erf (the weights in `quantized_diffusion` split on the sign of k).
-#[inline]
-pub fn erfcx_times_exp(k: f64, e: f64) -> f64 {
-    debug_assert!(k >= 0.0, "erfcx_times_exp needs k >= 0, got {k}");
-    erfcx(k) * e.exp()
 }
 
 #[cfg(test)]

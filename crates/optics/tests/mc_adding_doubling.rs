@@ -46,22 +46,40 @@ fn diffuse_reflectance_and_transmittance_match_adding_doubling() {
             let mut slab = Slab::new(p.albedo, 1.0, thickness).with_n_slab(fx.eta);
             slab.n_above = fx.n_above;
             slab.n_below = fx.n_below;
-            let r = simulate(&slab, Source::NormalPencil, &Settings::new(PHOTONS, 1000 + i as u64)).unwrap();
-            assert!((r.specular - fx.specular).abs() < 1e-12, "specular {} vs {}", r.specular, fx.specular);
+            let r = simulate(
+                &slab,
+                Source::NormalPencil,
+                &Settings::new(PHOTONS, 1000 + i as u64),
+            )
+            .unwrap();
+            assert!(
+                (r.specular - fx.specular).abs() < 1e-12,
+                "specular {} vs {}",
+                r.specular,
+                fx.specular
+            );
             (p, r)
         })
         .collect();
     let mut failures = Vec::new();
     let mut worst_z: f64 = 0.0;
-    eprintln!("albedo   tau      rd_ad    rd_mc    se       z_rd    td_ad    td_mc    se       z_td");
+    eprintln!(
+        "albedo   tau      rd_ad    rd_mc    se       z_rd    td_ad    td_mc    se       z_td"
+    );
     for (p, r) in &rows {
         let (rd, td) = (r.diffuse_reflectance, r.transmittance);
         let z_rd = (rd.value - p.rd) / rd.std_error;
-        let z_td = if td.std_error > 0.0 { (td.value - p.td) / td.std_error } else { 0.0 };
+        let z_td = if td.std_error > 0.0 {
+            (td.value - p.td) / td.std_error
+        } else {
+            0.0
+        };
         eprintln!(
             "{:<8} {:<8} {:.5}  {:.5}  {:.5}  {:+6.2}  {:.5}  {:.5}  {:.5}  {:+6.2}",
             p.albedo,
-            p.optical_thickness.map(|t| t.to_string()).unwrap_or("inf".into()),
+            p.optical_thickness
+                .map(|t| t.to_string())
+                .unwrap_or("inf".into()),
             p.rd,
             rd.value,
             rd.std_error,
@@ -72,7 +90,10 @@ fn diffuse_reflectance_and_transmittance_match_adding_doubling() {
             z_td
         );
         worst_z = worst_z.max(z_rd.abs()).max(z_td.abs());
-        for (name, mc, se, ad) in [("rd", rd.value, rd.std_error, p.rd), ("td", td.value, td.std_error, p.td)] {
+        for (name, mc, se, ad) in [
+            ("rd", rd.value, rd.std_error, p.rd),
+            ("td", td.value, td.std_error, p.td),
+        ] {
             let tol = (3.0 * se).max(0.003);
             if (mc - ad).abs() > tol {
                 failures.push(format!(
@@ -83,7 +104,10 @@ fn diffuse_reflectance_and_transmittance_match_adding_doubling() {
         }
         // Energy is conserved on average: R_sp + R_d + T + A = 1 within the noise.
         let total = r.specular + rd.value + td.value + r.absorbed.value;
-        assert!((total - 1.0).abs() < 5.0 * (rd.std_error + td.std_error + r.absorbed.std_error) + 1e-9, "energy {total}");
+        assert!(
+            (total - 1.0).abs() < 5.0 * (rd.std_error + td.std_error + r.absorbed.std_error) + 1e-9,
+            "energy {total}"
+        );
     }
     eprintln!("largest |deviation| = {worst_z:.2} standard errors");
     assert!(failures.is_empty(), "{}", failures.join("\n"));

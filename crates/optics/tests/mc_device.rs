@@ -9,7 +9,12 @@
 use tintlab_optics::monte_carlo::{simulate, Settings, Slab, Source};
 
 fn compare(slab: Slab, photons: u64, seed: u64) {
-    let settings = Settings { photons, seed, profile: None, cone_half_angle_deg: Some(6.0) };
+    let settings = Settings {
+        photons,
+        seed,
+        profile: None,
+        cone_half_angle_deg: Some(6.0),
+    };
     let r = simulate(&slab, Source::Device45, &settings).unwrap();
     let dev = r.device.unwrap();
     let binned = dev.binned.unwrap();
@@ -27,9 +32,17 @@ fn compare(slab: Slab, photons: u64, seed: u64) {
         bin.value,
         bin.std_error
     );
-    assert!(z.abs() < 3.0, "NEE and binning disagree by {z:.2} standard errors");
+    assert!(
+        z.abs() < 3.0,
+        "NEE and binning disagree by {z:.2} standard errors"
+    );
     // The point of next-event estimation: far less noise than binning for the same photons.
-    assert!(nee.std_error < 0.35 * bin.std_error, "NEE error {} vs binned {}", nee.std_error, bin.std_error);
+    assert!(
+        nee.std_error < 0.35 * bin.std_error,
+        "NEE error {} vs binned {}",
+        nee.std_error,
+        bin.std_error
+    );
     assert!(nee.value > 0.0 && nee.value.is_finite());
 }
 
@@ -57,9 +70,13 @@ fn rho_is_pi_brdf_over_fresnel_transmissions() {
     let slab = Slab::new(0.8, 1.0, 2.0);
     let r = simulate(&slab, Source::Device45, &Settings::new(20_000, 3)).unwrap();
     let dev = r.device.unwrap();
-    let ft45 = 1.0 - tintlab_optics::fresnel::reflectance(1.0, 1.41, std::f64::consts::FRAC_1_SQRT_2);
+    let ft45 =
+        1.0 - tintlab_optics::fresnel::reflectance(1.0, 1.41, std::f64::consts::FRAC_1_SQRT_2);
     let ft0 = 1.0 - tintlab_optics::fresnel::reflectance(1.0, 1.41, 1.0);
     assert!((dev.fresnel_transmission_product - ft45 * ft0).abs() < 1e-12);
-    assert!((dev.reflectance.value - std::f64::consts::PI * dev.brdf_per_sr.value / (ft45 * ft0)).abs() < 1e-12);
+    assert!(
+        (dev.reflectance.value - std::f64::consts::PI * dev.brdf_per_sr.value / (ft45 * ft0)).abs()
+            < 1e-12
+    );
     assert!((r.specular - (1.0 - ft45)).abs() < 1e-12);
 }

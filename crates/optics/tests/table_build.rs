@@ -34,13 +34,39 @@ fn small_build_has_metadata_and_meets_its_target() {
         for i in 0..6 {
             for j in 0..5 {
                 let (r, se) = (tab.reflectance[i][j], tab.std_error[i][j]);
-                assert!(se <= (0.02 * r).max(t.build.absolute_se_floor) || tab.photons[i][j] >= t.build.max_batches * t.build.batch_photons);
+                assert!(
+                    se <= (0.02 * r).max(t.build.absolute_se_floor)
+                        || tab.photons[i][j] >= t.build.max_batches * t.build.batch_photons
+                );
             }
-            // Reflectance grows with optical thickness (same albedo), up to the semi-infinite one.
-            assert!(tab.reflectance[i].windows(2).all(|w| w[1] >= w[0] - 3.0 * 0.02 * w[1] - 1e-4));
+            // The scattered reflectance grows with optical thickness (same albedo), up to the
+            // semi-infinite one; the unscattered part (normal beam reflected by the bottom face)
+            // fades instead.
+            let scattered: Vec<f64> = (0..5)
+                .map(|j| {
+                    let tau = t.grid.optical_thickness[j].unwrap_or(f64::INFINITY);
+                    tab.reflectance[i][j] - t.unscattered_reflectance(c, tau)
+                })
+                .collect();
+            for j in 0..4 {
+                let noise = 3.0 * tab.std_error[i][j].hypot(tab.std_error[i][j + 1]) + 1e-12;
+                assert!(
+                    scattered[j + 1] >= scattered[j] - noise,
+                    "{c} row {i}: {scattered:?}"
+                );
+            }
         }
-        // Albedo 0: no scattering, no diffuse reflectance.
-        assert!(tab.reflectance[0].iter().all(|&r| r == 0.0));
+        // Albedo 0: nothing scatters; the device sees nothing, the normal beam only its own
+        // reflection from the bottom face (exact closed form, against the simulation).
+        for j in 0..5 {
+            let tau = t.grid.optical_thickness[j].unwrap_or(f64::INFINITY);
+            let u = t.unscattered_reflectance(c, tau);
+            let (r, se) = (tab.reflectance[0][j], tab.std_error[0][j]);
+            assert!(
+                (r - u).abs() <= 4.0 * se + 1e-6,
+                "{c} tau {tau}: {r} +- {se} vs {u}"
+            );
+        }
     }
 }
 
@@ -59,7 +85,24 @@ fn file_round_trip_and_validation() {
     let t = small();
     let text = t.to_json();
     let back = ReflectanceTables::from_json(&text).unwrap();
-    assert_eq!(&back, t);
+    // JSON keeps 17 significant digits; parsing may differ in the last bit.
+    assert_eq!(back.grid.n_albedo, t.grid.n_albedo);
+    assert_eq!(back.build, t.build);
+    for c in Convention::ALL {
+        let (a, b) = (&back.table(c), &t.table(c));
+        assert_eq!(a.photons, b.photons);
+        for (ra, rb) in a
+            .reflectance
+            .iter()
+            .flatten()
+            .zip(b.reflectance.iter().flatten())
+        {
+            assert!((ra - rb).abs() <= 1e-15 * rb.abs(), "{ra} vs {rb}");
+        }
+        assert!(
+            (back.lookup(c, 0.77, 1.7).unwrap() - t.lookup(c, 0.77, 1.7).unwrap()).abs() < 1e-14
+        );
+    }
     // Unknown fields (a later version's per-cell profiles) are ignored by this reader.
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     v["tables"]["device_45_0"]["profiles"] = serde_json::json!([[1, 2], [3]]);
@@ -67,7 +110,10 @@ fn file_round_trip_and_validation() {
     // A newer format version is refused with advice.
     let mut w = v.clone();
     w["format_version"] = serde_json::json!(99);
-    assert!(ReflectanceTables::from_json(&w.to_string()).unwrap_err().to_string().contains("table build"));
+    assert!(ReflectanceTables::from_json(&w.to_string())
+        .unwrap_err()
+        .to_string()
+        .contains("table build"));
     // Wrong shapes and bad values are refused.
     let mut w = v.clone();
     w["tables"]["normal_diffuse_sce"]["reflectance"][2] = serde_json::json!([0.1]);
@@ -77,18 +123,35 @@ fn file_round_trip_and_validation() {
     assert!(ReflectanceTables::from_json(&w.to_string()).is_err());
     let mut w = v;
     w["tables"].as_object_mut().unwrap().remove("device_45_0");
-    assert!(ReflectanceTables::from_json(&w.to_string()).unwrap_err().to_string().contains("device_45_0"));
+    assert!(ReflectanceTables::from_json(&w.to_string())
+        .unwrap_err()
+        .to_string()
+        .contains("device_45_0"));
     assert!(ReflectanceTables::from_json("{").is_err());
-    assert!(ReflectanceTables::load(std::path::Path::new("/nonexistent/tables.json")).unwrap_err().to_string().contains("/nonexistent"));
+    assert!(
+        ReflectanceTables::load(std::path::Path::new("/nonexistent/tables.json"))
+            .unwrap_err()
+            .to_string()
+            .contains("/nonexistent")
+    );
 }
 
 #[test]
 fn bad_build_specs_are_refused() {
-    let bad = BuildSpec { n_albedo: 2, ..BuildSpec::default() };
+    let bad = BuildSpec {
+        n_albedo: 2,
+        ..BuildSpec::default()
+    };
     assert!(build(&bad, None, &|_, _| {}).is_err());
-    let bad = BuildSpec { tau_min: 0.0, ..BuildSpec::default() };
+    let bad = BuildSpec {
+        tau_min: 0.0,
+        ..BuildSpec::default()
+    };
     assert!(build(&bad, None, &|_, _| {}).is_err());
-    let bad = BuildSpec { batch_photons: 0, ..BuildSpec::default() };
+    let bad = BuildSpec {
+        batch_photons: 0,
+        ..BuildSpec::default()
+    };
     assert!(build(&bad, None, &|_, _| {}).is_err());
 }
 

@@ -38,11 +38,19 @@ impl Store {
     }
 }
 
-fn rows<T>(conn: &Connection, sql: &str, f: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>) -> Result<Vec<T>> {
+fn rows<T>(
+    conn: &Connection,
+    sql: &str,
+    f: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
+) -> Result<Vec<T>> {
     let mut st = conn.prepare(sql)?;
     let v = st.query_map([], f)?.collect::<rusqlite::Result<Vec<_>>>()?;
     Ok(v)
 }
+
+/// id, source container, target, corrects, actual_ng, moved into target, moved out of source,
+/// movements elsewhere.
+type WeighingRow = (i64, Option<i64>, i64, Option<i64>, i64, i64, i64, i64);
 
 pub(crate) fn check(conn: &Connection) -> Result<CheckReport> {
     let mut problems = vec![];
@@ -51,12 +59,22 @@ pub(crate) fn check(conn: &Connection) -> Result<CheckReport> {
     let integrity: Vec<String> = rows(conn, "PRAGMA integrity_check", |r| r.get(0))?;
     let integrity = integrity.join("; ");
     if integrity != "ok" {
-        p("sqlite".into(), format!("PRAGMA integrity_check: {integrity}"));
+        p(
+            "sqlite".into(),
+            format!("PRAGMA integrity_check: {integrity}"),
+        );
     }
     for (table, rowid, parent) in rows(conn, "PRAGMA foreign_key_check", |r| {
-        Ok((r.get::<_, String>(0)?, r.get::<_, Option<i64>>(1)?, r.get::<_, String>(2)?))
+        Ok((
+            r.get::<_, String>(0)?,
+            r.get::<_, Option<i64>>(1)?,
+            r.get::<_, String>(2)?,
+        ))
     })? {
-        p("sqlite".into(), format!("row {rowid:?} of {table} refers to a missing {parent}"));
+        p(
+            "sqlite".into(),
+            format!("row {rowid:?} of {table} refers to a missing {parent}"),
+        );
     }
 
     // Container mass against its ledger.
@@ -130,7 +148,7 @@ pub(crate) fn check(conn: &Connection) -> Result<CheckReport> {
 
     // Weighings: each moves into its target, out of a container source by the same amount, and
     // each chain of corrections moved in total what its last row says.
-    let weighings: Vec<(i64, Option<i64>, i64, Option<i64>, i64, i64, i64, i64)> = rows(
+    let weighings: Vec<WeighingRow> = rows(
         conn,
         "SELECT w.id, w.source_container_id, w.target_container_id, w.corrects_id, w.actual_ng,
                 COALESCE((SELECT SUM(delta_ng) FROM movements m WHERE m.weighing_id = w.id AND m.container_id = w.target_container_id), 0),
@@ -146,13 +164,30 @@ pub(crate) fn check(conn: &Connection) -> Result<CheckReport> {
     for &(id, src, _tgt, corrects, actual, into_target, out_of_source, stray) in &weighings {
         let subject = format!("weighing {id}");
         if src.is_some() && into_target != -out_of_source {
-            p(subject.clone(), format!("put {} g into its target but took {} g from its source", ng_to_g(into_target), ng_to_g(-out_of_source)));
+            p(
+                subject.clone(),
+                format!(
+                    "put {} g into its target but took {} g from its source",
+                    ng_to_g(into_target),
+                    ng_to_g(-out_of_source)
+                ),
+            );
         }
         if stray > 0 {
-            p(subject.clone(), "moved mass in a container that is neither its source nor its target".into());
+            p(
+                subject.clone(),
+                "moved mass in a container that is neither its source nor its target".into(),
+            );
         }
         if corrects.is_none() && into_target != actual {
-            p(subject.clone(), format!("records {} g but moved {} g", ng_to_g(actual), ng_to_g(into_target)));
+            p(
+                subject.clone(),
+                format!(
+                    "records {} g but moved {} g",
+                    ng_to_g(actual),
+                    ng_to_g(into_target)
+                ),
+            );
         }
         if !corrected.contains(&id) {
             // The head of a chain: the chain's movements sum to this row's amount.
@@ -160,7 +195,9 @@ pub(crate) fn check(conn: &Connection) -> Result<CheckReport> {
             let mut cur = Some(id);
             let mut steps = 0;
             while let Some(c) = cur {
-                let Some(&(prev, _, moved)) = by_id.get(&c) else { break };
+                let Some(&(prev, _, moved)) = by_id.get(&c) else {
+                    break;
+                };
                 total += moved;
                 cur = prev;
                 steps += 1;
@@ -170,12 +207,20 @@ pub(crate) fn check(conn: &Connection) -> Result<CheckReport> {
                 }
             }
             if total != actual {
-                p(subject.clone(), format!("its correction chain moved {} g in total but it says {} g", ng_to_g(total), ng_to_g(actual)));
+                p(
+                    subject.clone(),
+                    format!(
+                        "its correction chain moved {} g in total but it says {} g",
+                        ng_to_g(total),
+                        ng_to_g(actual)
+                    ),
+                );
             }
         }
     }
 
-    let containers_checked: i64 = conn.query_row("SELECT COUNT(*) FROM containers", [], |r| r.get(0))?;
+    let containers_checked: i64 =
+        conn.query_row("SELECT COUNT(*) FROM containers", [], |r| r.get(0))?;
     Ok(CheckReport {
         integrity,
         schema_version: crate::open::user_version(conn)?,

@@ -14,7 +14,12 @@ use crate::Store;
 impl Store {
     /// Register a container. With `contents`, it starts with that mass and composition (stock
     /// made before tintlab knew of it); otherwise empty, to be filled by weighings.
-    pub fn add_container(&mut self, label: &str, spec: &NewContainer, contents: Option<&OpeningContents>) -> Result<Container> {
+    pub fn add_container(
+        &mut self,
+        label: &str,
+        spec: &NewContainer,
+        contents: Option<&OpeningContents>,
+    ) -> Result<Container> {
         let id = self.write(|tx| {
             let id = insert_container(tx, label, spec)?;
             if let Some(c) = contents {
@@ -37,14 +42,21 @@ impl Store {
     }
 
     fn container_by_id(&self, id: ContainerId) -> Result<Container> {
-        load_containers(&self.conn, Some(id))?.pop().ok_or(StoreError::Invalid(format!("container id {id} vanished")))
+        load_containers(&self.conn, Some(id))?
+            .pop()
+            .ok_or(StoreError::Invalid(format!("container id {id} vanished")))
     }
 
     /// A container with its full ancestry, its children and its mass history.
     pub fn container_detail(&self, label: &str) -> Result<ContainerDetail> {
         let container = self.container(label)?;
         let mut ancestry = vec![];
-        let mut stack: Vec<(usize, Parent)> = container.parents.iter().rev().map(|p| (1, p.clone())).collect();
+        let mut stack: Vec<(usize, Parent)> = container
+            .parents
+            .iter()
+            .rev()
+            .map(|p| (1, p.clone()))
+            .collect();
         // The lineage is a DAG (a container is never its own ancestor), so this ends; the depth
         // cap only guards against a corrupted file.
         while let Some((depth, p)) = stack.pop() {
@@ -52,7 +64,11 @@ impl Store {
                 let parent = self.container(label)?;
                 stack.extend(parent.parents.iter().rev().map(|q| (depth + 1, q.clone())));
             }
-            ancestry.push(AncestryNode { depth, source: p.source, taken_g: p.taken_g });
+            ancestry.push(AncestryNode {
+                depth,
+                source: p.source,
+                taken_g: p.taken_g,
+            });
         }
         let mut st = self.conn.prepare(
             "SELECT c.label, SUM(w.actual_ng - COALESCE(p.actual_ng, 0)) FROM weighings w
@@ -60,8 +76,15 @@ impl Store {
              WHERE w.source_container_id = ?1 GROUP BY c.label ORDER BY c.label",
         )?;
         let children = st
-            .query_map([container.id], |r| Ok((r.get::<_, String>(0)?, r.get::<_, i64>(1)?)))?
-            .map(|r| r.map(|(label, ng)| Parent { source: SourceRef::Container { label }, taken_g: ng_to_g(ng) }))
+            .query_map([container.id], |r| {
+                Ok((r.get::<_, String>(0)?, r.get::<_, i64>(1)?))
+            })?
+            .map(|r| {
+                r.map(|(label, ng)| Parent {
+                    source: SourceRef::Container { label },
+                    taken_g: ng_to_g(ng),
+                })
+            })
             .collect::<rusqlite::Result<Vec<_>>>()?;
         let mut st = self.conn.prepare(
             "SELECT m.kind, m.delta_ng, m.weighing_id, m.created,
@@ -88,7 +111,12 @@ impl Store {
                 })
             })?
             .collect::<rusqlite::Result<Vec<_>>>()?;
-        Ok(ContainerDetail { container, ancestry, children, history })
+        Ok(ContainerDetail {
+            container,
+            ancestry,
+            children,
+            history,
+        })
     }
 
     /// Throw a container's contents away: its mass goes to zero through a `discard` movement (so
@@ -97,9 +125,15 @@ impl Store {
         let id = self.write(|tx| {
             let row = require_container(tx, label)?;
             if matches!(row.state, ContainerState::Discarded) {
-                return Err(StoreError::NotOpen { label: row.label, state: row.state.to_string() });
+                return Err(StoreError::NotOpen {
+                    label: row.label,
+                    state: row.state.to_string(),
+                });
             }
-            let deltas: Vec<(MaterialId, i64)> = components_ng(tx, row.id)?.into_iter().map(|(m, ng)| (m, -ng)).collect();
+            let deltas: Vec<(MaterialId, i64)> = components_ng(tx, row.id)?
+                .into_iter()
+                .map(|(m, ng)| (m, -ng))
+                .collect();
             if !deltas.is_empty() {
                 apply_movement(tx, row.id, "discard", None, &deltas)?;
             }
@@ -113,11 +147,20 @@ impl Store {
     pub fn mark_cured(&mut self, label: &str) -> Result<Container> {
         let id = self.write(|tx| {
             let row = require_container(tx, label)?;
-            if !matches!(row.kind, ContainerKind::FinalMix | ContainerKind::CuredSample) {
-                return Err(StoreError::Invalid(format!("'{label}' is a {}; only a final_mix or cured_sample cures", row.kind)));
+            if !matches!(
+                row.kind,
+                ContainerKind::FinalMix | ContainerKind::CuredSample
+            ) {
+                return Err(StoreError::Invalid(format!(
+                    "'{label}' is a {}; only a final_mix or cured_sample cures",
+                    row.kind
+                )));
             }
             if row.state != ContainerState::Open {
-                return Err(StoreError::NotOpen { label: row.label, state: row.state.to_string() });
+                return Err(StoreError::NotOpen {
+                    label: row.label,
+                    state: row.state.to_string(),
+                });
             }
             set_state(tx, row.id, ContainerState::Cured)?;
             Ok(row.id)
@@ -126,7 +169,11 @@ impl Store {
     }
 }
 
-pub(crate) fn insert_container(conn: &Connection, label: &str, spec: &NewContainer) -> Result<ContainerId> {
+pub(crate) fn insert_container(
+    conn: &Connection,
+    label: &str,
+    spec: &NewContainer,
+) -> Result<ContainerId> {
     let label = clean_name("a container label", label)?;
     if container_row(conn, &label)?.is_some() {
         return Err(StoreError::LabelTaken(label));
@@ -139,17 +186,25 @@ pub(crate) fn insert_container(conn: &Connection, label: &str, spec: &NewContain
 }
 
 fn set_state(conn: &Connection, id: ContainerId, state: ContainerState) -> Result<()> {
-    conn.execute("UPDATE containers SET state = ?2, version = version + 1 WHERE id = ?1", params![id, state.as_str()])?;
+    conn.execute(
+        "UPDATE containers SET state = ?2, version = version + 1 WHERE id = ?1",
+        params![id, state.as_str()],
+    )?;
     Ok(())
 }
 
 /// Turn typed opening fractions into exact per-material masses that sum to the opening mass.
-pub(crate) fn opening_components(conn: &Connection, c: &OpeningContents) -> Result<Vec<(MaterialId, i64)>> {
+pub(crate) fn opening_components(
+    conn: &Connection,
+    c: &OpeningContents,
+) -> Result<Vec<(MaterialId, i64)>> {
     let total_ng = positive_g_to_ng("the opening mass", c.mass_g)?;
     let mut sum = 0.0;
     for (name, &f) in &c.fractions {
         if !f.is_finite() || !(0.0..=1.0).contains(&f) {
-            return Err(StoreError::Composition(format!("the fraction of {name} is {f}; fractions must be between 0 and 1 (0.05 = 5 %)")));
+            return Err(StoreError::Composition(format!(
+                "the fraction of {name} is {f}; fractions must be between 0 and 1 (0.05 = 5 %)"
+            )));
         }
         sum += f;
     }
@@ -177,11 +232,14 @@ pub(crate) fn opening_components(conn: &Connection, c: &OpeningContents) -> Resu
             // Rounding only: give the odd nanograms to the largest component.
             by_id.iter().max_by_key(|(_, &ng)| ng).map(|(&id, _)| id)
         };
-        let id = target.ok_or_else(|| StoreError::Composition("no component to hold the mass".into()))?;
+        let id = target
+            .ok_or_else(|| StoreError::Composition("no component to hold the mass".into()))?;
         let e = by_id.entry(id).or_default();
         *e += rest;
         if *e < 0 {
-            return Err(StoreError::Composition("the fractions do not add up to the mass".into()));
+            return Err(StoreError::Composition(
+                "the fractions do not add up to the mass".into(),
+            ));
         }
     }
     Ok(by_id.into_iter().filter(|&(_, ng)| ng > 0).collect())
@@ -212,13 +270,17 @@ pub(crate) fn apply_movement(
     conn.prepare_cached("INSERT INTO movements (container_id, kind, delta_ng, weighing_id, created) VALUES (?1, ?2, ?3, ?4, ?5)")?
         .execute(params![container, kind, delta, weighing, crate::now()])?;
     let movement = conn.last_insert_rowid();
-    let mut ins = conn.prepare_cached("INSERT INTO movement_components (movement_id, material_id, delta_ng) VALUES (?1, ?2, ?3)")?;
+    let mut ins = conn.prepare_cached(
+        "INSERT INTO movement_components (movement_id, material_id, delta_ng) VALUES (?1, ?2, ?3)",
+    )?;
     // UPDATE first, INSERT only when new: an upsert would test the CHECK (mass_ng >= 0) on the
     // negative delta itself.
     let mut add = conn.prepare_cached(
         "UPDATE container_components SET mass_ng = mass_ng + ?3 WHERE container_id = ?1 AND material_id = ?2",
     )?;
-    let mut insert = conn.prepare_cached("INSERT INTO container_components (container_id, material_id, mass_ng) VALUES (?1, ?2, ?3)")?;
+    let mut insert = conn.prepare_cached(
+        "INSERT INTO container_components (container_id, material_id, mass_ng) VALUES (?1, ?2, ?3)",
+    )?;
     for &(material, d) in deltas {
         if d == 0 {
             continue;
@@ -228,7 +290,10 @@ pub(crate) fn apply_movement(
             insert.execute(params![container, material, d])?;
         }
     }
-    conn.prepare_cached("DELETE FROM container_components WHERE container_id = ?1 AND mass_ng = 0")?.execute([container])?;
+    conn.prepare_cached(
+        "DELETE FROM container_components WHERE container_id = ?1 AND mass_ng = 0",
+    )?
+    .execute([container])?;
     conn.prepare_cached(
         "UPDATE containers SET mass_ng = mass_ng + ?2, version = version + 1,
             state = CASE WHEN state = 'open' AND mass_ng + ?2 = 0 AND ?3 = 'transfer' THEN 'used_up'
@@ -240,10 +305,16 @@ pub(crate) fn apply_movement(
     Ok(())
 }
 
+/// A parent link: source container or lot, nanograms net.
+type Link = (Option<ContainerId>, Option<LotId>, i64);
+
 /// Load containers (all, or one) with components and parents in a few queries. Materials, lots
 /// and labels are looked up in memory, so the bulk queries read integers only (listing 10,000
 /// containers is a benchmark target).
-pub(crate) fn load_containers(conn: &Connection, only: Option<ContainerId>) -> Result<Vec<Container>> {
+pub(crate) fn load_containers(
+    conn: &Connection,
+    only: Option<ContainerId>,
+) -> Result<Vec<Container>> {
     let materials: HashMap<MaterialId, (String, MaterialKind)> = {
         let mut st = conn.prepare_cached("SELECT id, name, kind FROM materials")?;
         let mut rows = st.query([])?;
@@ -253,7 +324,11 @@ pub(crate) fn load_containers(conn: &Connection, only: Option<ContainerId>) -> R
         }
         m
     };
-    let filter = if only.is_some() { "WHERE c.id = ?1" } else { "WHERE ?1 IS NULL" };
+    let filter = if only.is_some() {
+        "WHERE c.id = ?1"
+    } else {
+        "WHERE ?1 IS NULL"
+    };
     let mut st = conn.prepare_cached(&format!(
         "SELECT c.id, c.label, c.kind, c.state, c.mass_ng, c.version, c.location, c.made_by, c.created, c.note
          FROM containers c {filter} ORDER BY c.label"
@@ -276,11 +351,18 @@ pub(crate) fn load_containers(conn: &Connection, only: Option<ContainerId>) -> R
             note: r.get(9)?,
         });
     }
-    let index: HashMap<ContainerId, usize> = out.iter().enumerate().map(|(i, c)| (c.id, i)).collect();
+    let index: HashMap<ContainerId, usize> =
+        out.iter().enumerate().map(|(i, c)| (c.id, i)).collect();
     let mut comp_ng: Vec<Vec<(MaterialId, i64)>> = vec![vec![]; out.len()];
     {
-        let filter = if only.is_some() { "WHERE container_id = ?1" } else { "WHERE ?1 IS NULL" };
-        let mut st = conn.prepare_cached(&format!("SELECT container_id, material_id, mass_ng FROM container_components {filter}"))?;
+        let filter = if only.is_some() {
+            "WHERE container_id = ?1"
+        } else {
+            "WHERE ?1 IS NULL"
+        };
+        let mut st = conn.prepare_cached(&format!(
+            "SELECT container_id, material_id, mass_ng FROM container_components {filter}"
+        ))?;
         let mut rows = st.query([only])?;
         while let Some(r) = rows.next()? {
             if let Some(&i) = index.get(&r.get(0)?) {
@@ -293,17 +375,37 @@ pub(crate) fn load_containers(conn: &Connection, only: Option<ContainerId>) -> R
         c.components = comps
             .into_iter()
             .map(|(m, ng)| {
-                let (material, kind) = materials.get(&m).cloned().unwrap_or_else(|| (format!("material {m}"), MaterialKind::Pigment));
-                Component { material, kind, mass_g: ng_to_g(ng), fraction: if total > 0 { ng as f64 / total as f64 } else { 0.0 } }
+                let (material, kind) = materials
+                    .get(&m)
+                    .cloned()
+                    .unwrap_or_else(|| (format!("material {m}"), MaterialKind::Pigment));
+                Component {
+                    material,
+                    kind,
+                    mass_g: ng_to_g(ng),
+                    fraction: if total > 0 {
+                        ng as f64 / total as f64
+                    } else {
+                        0.0
+                    },
+                }
             })
             .collect();
-        c.components.sort_by(|a, b| b.mass_g.total_cmp(&a.mass_g).then_with(|| a.material.cmp(&b.material)));
+        c.components.sort_by(|a, b| {
+            b.mass_g
+                .total_cmp(&a.mass_g)
+                .then_with(|| a.material.cmp(&b.material))
+        });
     }
     // Straight from the weighing log (one row per weighing, indexed), not the movements:
     // `db check` verifies that the two agree. A correction contributes the difference it made.
-    let mut links: Vec<Vec<(Option<ContainerId>, Option<LotId>, i64)>> = vec![vec![]; out.len()];
+    let mut links: Vec<Vec<Link>> = vec![vec![]; out.len()];
     {
-        let filter = if only.is_some() { "WHERE w.target_container_id = ?1" } else { "WHERE ?1 IS NULL" };
+        let filter = if only.is_some() {
+            "WHERE w.target_container_id = ?1"
+        } else {
+            "WHERE ?1 IS NULL"
+        };
         let mut st = conn.prepare_cached(&format!(
             "SELECT w.target_container_id, w.source_container_id, w.source_lot_id, w.actual_ng - COALESCE(p.actual_ng, 0)
              FROM weighings w LEFT JOIN weighings p ON p.id = w.corrects_id {filter}"
@@ -322,7 +424,7 @@ pub(crate) fn load_containers(conn: &Connection, only: Option<ContainerId>) -> R
     let mut parents_of = Vec::with_capacity(out.len());
     for mut l in links {
         l.sort_unstable_by_key(|x| (x.0, x.1));
-        let mut merged: Vec<(Option<ContainerId>, Option<LotId>, i64)> = Vec::with_capacity(l.len());
+        let mut merged: Vec<Link> = Vec::with_capacity(l.len());
         for x in l {
             match merged.last_mut() {
                 Some(m) if (m.0, m.1) == (x.0, x.1) => m.2 += x.2,
@@ -335,16 +437,26 @@ pub(crate) fn load_containers(conn: &Connection, only: Option<ContainerId>) -> R
                 (Some(pc), _) => SourceRef::Container {
                     label: match index.get(&pc) {
                         Some(&j) => out[j].label.clone(),
-                        None => conn.query_row("SELECT label FROM containers WHERE id = ?1", [pc], |r| r.get(0))?,
+                        None => conn.query_row(
+                            "SELECT label FROM containers WHERE id = ?1",
+                            [pc],
+                            |r| r.get(0),
+                        )?,
                     },
                 },
                 (None, Some(pl)) => {
                     let (material, lot_number) = lots.get(&pl).cloned().unwrap_or_default();
-                    SourceRef::Lot { material, lot_number }
+                    SourceRef::Lot {
+                        material,
+                        lot_number,
+                    }
                 }
                 (None, None) => continue,
             };
-            parents.push(Parent { source, taken_g: ng_to_g(ng) });
+            parents.push(Parent {
+                source,
+                taken_g: ng_to_g(ng),
+            });
         }
         parents.sort_by(|a, b| a.source.cmp(&b.source));
         parents_of.push(parents);

@@ -18,8 +18,26 @@ use crate::materials::{insert_lot, insert_material};
 use crate::rows::{container_row, lot_by_number, material_id};
 use crate::Store;
 
-pub const LOT_COLUMNS: &[&str] = &["material", "kind", "supplier", "colour_ref", "mix_ratio_a_per_b", "lot_number", "received", "expiry"];
-pub const CONTAINER_COLUMNS: &[&str] = &["label", "kind", "state", "mass_g", "composition", "location", "made_by", "note"];
+pub const LOT_COLUMNS: &[&str] = &[
+    "material",
+    "kind",
+    "supplier",
+    "colour_ref",
+    "mix_ratio_a_per_b",
+    "lot_number",
+    "received",
+    "expiry",
+];
+pub const CONTAINER_COLUMNS: &[&str] = &[
+    "label",
+    "kind",
+    "state",
+    "mass_g",
+    "composition",
+    "location",
+    "made_by",
+    "note",
+];
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LotRow {
@@ -58,7 +76,11 @@ pub struct ImportSummary {
 /// `white=0.05;base=0.95`, the composition cell. Fractions are written with 17 significant
 /// digits so that an export re-imports to the same nanograms.
 pub fn format_composition(fractions: &BTreeMap<String, f64>) -> String {
-    fractions.iter().map(|(m, f)| format!("{m}={f:.17e}")).collect::<Vec<_>>().join(";")
+    fractions
+        .iter()
+        .map(|(m, f)| format!("{m}={f:.17e}"))
+        .collect::<Vec<_>>()
+        .join(";")
 }
 
 /// Parse a composition cell; an empty cell is an empty composition.
@@ -72,9 +94,14 @@ pub fn parse_composition(cell: &str) -> std::result::Result<BTreeMap<String, f64
         if name.is_empty() {
             return Err(format!("'{part}' has no material name"));
         }
-        let f: f64 = value.trim().parse().map_err(|_| format!("'{}' is not a number in '{part}'", value.trim()))?;
+        let f: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| format!("'{}' is not a number in '{part}'", value.trim()))?;
         if !f.is_finite() || !(0.0..=1.0).contains(&f) {
-            return Err(format!("the fraction of {name} is {f}; use a mass fraction between 0 and 1 (0.05 = 5 %)"));
+            return Err(format!(
+                "the fraction of {name} is {f}; use a mass fraction between 0 and 1 (0.05 = 5 %)"
+            ));
         }
         if out.insert(name.to_string(), f).is_some() {
             return Err(format!("{name} appears twice"));
@@ -84,16 +111,26 @@ pub fn parse_composition(cell: &str) -> std::result::Result<BTreeMap<String, f64
 }
 
 fn csv_err(path: &str, e: impl std::fmt::Display) -> StoreError {
-    StoreError::Csv { path: path.to_string(), message: e.to_string() }
+    StoreError::Csv {
+        path: path.to_string(),
+        message: e.to_string(),
+    }
 }
 
 fn row_err(path: &str, line: u64, e: impl std::fmt::Display) -> StoreError {
-    StoreError::Csv { path: path.to_string(), message: format!("line {line}: {e}") }
+    StoreError::Csv {
+        path: path.to_string(),
+        message: format!("line {line}: {e}"),
+    }
 }
 
 impl Store {
     pub fn export_lots(&self, out: impl Write) -> Result<()> {
-        let materials: BTreeMap<String, Material> = self.materials()?.into_iter().map(|m| (m.name.clone(), m)).collect();
+        let materials: BTreeMap<String, Material> = self
+            .materials()?
+            .into_iter()
+            .map(|m| (m.name.clone(), m))
+            .collect();
         let mut w = csv::Writer::from_writer(out);
         for lot in self.lots()? {
             let m = &materials[&lot.material];
@@ -141,7 +178,10 @@ impl Store {
                 let e = |m: String| row_err(name, line, m);
                 match material_id(tx, &r.material)? {
                     Some((_, kind)) if kind != r.kind => {
-                        return Err(e(format!("material '{}' exists as {kind}, not {}", r.material, r.kind)))
+                        return Err(e(format!(
+                            "material '{}' exists as {kind}, not {}",
+                            r.material, r.kind
+                        )))
                     }
                     Some(_) => {}
                     None => {
@@ -160,14 +200,24 @@ impl Store {
                     }
                 }
                 match lot_by_number(tx, &r.material, r.lot_number.trim())? {
-                    Some(l) if l.received == r.received && l.expiry == r.expiry => s.skipped_unchanged += 1,
+                    Some(l) if l.received == r.received && l.expiry == r.expiry => {
+                        s.skipped_unchanged += 1
+                    }
                     Some(_) => {
-                        return Err(e(format!("lot {} of {} exists with other dates", r.lot_number, r.material)));
+                        return Err(e(format!(
+                            "lot {} of {} exists with other dates",
+                            r.lot_number, r.material
+                        )));
                     }
                     None => {
                         let (_, w) = insert_lot(
                             tx,
-                            &NewLot { material: r.material.clone(), lot_number: r.lot_number.clone(), received: r.received, expiry: r.expiry },
+                            &NewLot {
+                                material: r.material.clone(),
+                                lot_number: r.lot_number.clone(),
+                                received: r.received,
+                                expiry: r.expiry,
+                            },
                         )
                         .map_err(|x| e(x.to_string()))?;
                         s.warnings.extend(w);
@@ -227,12 +277,24 @@ impl Store {
     }
 }
 
-fn read_rows<T: serde::de::DeserializeOwned>(input: impl Read, name: &str, columns: &[&str]) -> Result<Vec<(u64, T)>> {
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).from_reader(input);
+fn read_rows<T: serde::de::DeserializeOwned>(
+    input: impl Read,
+    name: &str,
+    columns: &[&str],
+) -> Result<Vec<(u64, T)>> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(input);
     let headers = rdr.headers().map_err(|e| csv_err(name, e))?.clone();
     for c in columns {
         if !headers.iter().any(|h| h == *c) {
-            return Err(csv_err(name, format!("missing column '{c}'; the header must name: {}", columns.join(","))));
+            return Err(csv_err(
+                name,
+                format!(
+                    "missing column '{c}'; the header must name: {}",
+                    columns.join(",")
+                ),
+            ));
         }
     }
     let mut out = vec![];
@@ -246,5 +308,9 @@ fn read_rows<T: serde::de::DeserializeOwned>(input: impl Read, name: &str, colum
         }
     }
     // Line numbers as a person counts them in the file: the header is line 1.
-    Ok(out.into_iter().enumerate().map(|(i, r)| (i as u64 + 2, r)).collect())
+    Ok(out
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| (i as u64 + 2, r))
+        .collect())
 }

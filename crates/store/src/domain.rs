@@ -88,7 +88,13 @@ pub struct NewMaterial {
 
 impl NewMaterial {
     pub fn new(name: impl Into<String>, kind: MaterialKind) -> Self {
-        NewMaterial { name: name.into(), kind, supplier: None, colour_ref: None, mix_ratio_a_per_b: None }
+        NewMaterial {
+            name: name.into(),
+            kind,
+            supplier: None,
+            colour_ref: None,
+            mix_ratio_a_per_b: None,
+        }
     }
 }
 
@@ -138,15 +144,23 @@ pub struct Parent {
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum SourceRef {
-    Container { label: String },
-    Lot { material: String, lot_number: String },
+    Container {
+        label: String,
+    },
+    Lot {
+        material: String,
+        lot_number: String,
+    },
 }
 
 impl fmt::Display for SourceRef {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SourceRef::Container { label } => f.write_str(label),
-            SourceRef::Lot { material, lot_number } => write!(f, "{material} lot {lot_number}"),
+            SourceRef::Lot {
+                material,
+                lot_number,
+            } => write!(f, "{material} lot {lot_number}"),
         }
     }
 }
@@ -172,11 +186,18 @@ pub struct Container {
 impl Container {
     /// Mass fraction per material (all materials, base included), summing to 1 for a non-empty container.
     pub fn composition(&self) -> BTreeMap<String, f64> {
-        self.components.iter().map(|c| (c.material.clone(), c.fraction)).collect()
+        self.components
+            .iter()
+            .map(|c| (c.material.clone(), c.fraction))
+            .collect()
     }
     /// Mass fraction per pigment only (the recipe view; the silicone is the rest).
     pub fn pigment_fractions(&self) -> BTreeMap<String, f64> {
-        self.components.iter().filter(|c| c.kind == MaterialKind::Pigment).map(|c| (c.material.clone(), c.fraction)).collect()
+        self.components
+            .iter()
+            .filter(|c| c.kind == MaterialKind::Pigment)
+            .map(|c| (c.material.clone(), c.fraction))
+            .collect()
     }
 }
 
@@ -191,7 +212,12 @@ pub struct NewContainer {
 
 impl NewContainer {
     pub fn of_kind(kind: ContainerKind) -> Self {
-        NewContainer { kind, location: None, made_by: None, note: None }
+        NewContainer {
+            kind,
+            location: None,
+            made_by: None,
+            note: None,
+        }
     }
 }
 
@@ -212,17 +238,29 @@ pub struct OpeningContents {
 pub enum Source {
     /// A container; `seen_mass_g` is the mass the caller based the weighing on. When given, the
     /// weighing is refused if the container changed since (another process took from it).
-    Container { label: String, seen_mass_g: Option<f64> },
+    Container {
+        label: String,
+        seen_mass_g: Option<f64>,
+    },
     /// A material lot straight from the supplier's jar (its mass is not tracked).
-    Lot { material: String, lot_number: String },
+    Lot {
+        material: String,
+        lot_number: String,
+    },
 }
 
 impl Source {
     pub fn container(label: impl Into<String>) -> Self {
-        Source::Container { label: label.into(), seen_mass_g: None }
+        Source::Container {
+            label: label.into(),
+            seen_mass_g: None,
+        }
     }
     pub fn lot(material: impl Into<String>, lot_number: impl Into<String>) -> Self {
-        Source::Lot { material: material.into(), lot_number: lot_number.into() }
+        Source::Lot {
+            material: material.into(),
+            lot_number: lot_number.into(),
+        }
     }
 }
 
@@ -238,10 +276,18 @@ pub struct Target {
 
 impl Target {
     pub fn existing(label: impl Into<String>) -> Self {
-        Target { label: label.into(), create: None, seen_mass_g: None }
+        Target {
+            label: label.into(),
+            create: None,
+            seen_mass_g: None,
+        }
     }
     pub fn new_or_existing(label: impl Into<String>, kind: ContainerKind) -> Self {
-        Target { label: label.into(), create: Some(NewContainer::of_kind(kind)), seen_mass_g: None }
+        Target {
+            label: label.into(),
+            create: Some(NewContainer::of_kind(kind)),
+            seen_mass_g: None,
+        }
     }
 }
 
@@ -266,7 +312,12 @@ pub struct NewWeighing {
 
 impl NewWeighing {
     /// A weighing with no plan, no balance frames and a stable reading.
-    pub fn simple(source: Source, target: Target, actual_g: f64, operator: impl Into<String>) -> Self {
+    pub fn simple(
+        source: Source,
+        target: Target,
+        actual_g: f64,
+        operator: impl Into<String>,
+    ) -> Self {
         NewWeighing {
             plan_id: None,
             step_id: None,
@@ -392,8 +443,13 @@ impl PlanProgress {
     pub fn is_done(&self, step_id: &str) -> bool {
         self.done_steps.iter().any(|d| d.step_id == step_id)
     }
-    pub fn weighings_for<'a>(&'a self, step_id: &'a str) -> impl Iterator<Item = &'a Weighing> + 'a {
-        self.weighings.iter().filter(move |w| w.step_id.as_deref() == Some(step_id))
+    pub fn weighings_for<'a>(
+        &'a self,
+        step_id: &'a str,
+    ) -> impl Iterator<Item = &'a Weighing> + 'a {
+        self.weighings
+            .iter()
+            .filter(move |w| w.step_id.as_deref() == Some(step_id))
     }
     pub fn last_weighing(&self) -> Option<&Weighing> {
         self.weighings.last()

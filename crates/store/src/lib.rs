@@ -45,7 +45,11 @@ impl Store {
     pub fn open(path: impl AsRef<Path>) -> Result<Store> {
         let path = path.as_ref();
         let (conn, report) = open::open(path)?;
-        Ok(Store { conn, path: path.to_path_buf(), report })
+        Ok(Store {
+            conn,
+            path: path.to_path_buf(),
+            report,
+        })
     }
 
     pub fn path(&self) -> &Path {
@@ -74,7 +78,9 @@ impl Store {
     /// Run `f` in one write transaction, taken at once (`BEGIN IMMEDIATE`) so that what `f` reads
     /// cannot change before it writes. Any error rolls everything back.
     fn write<T>(&mut self, f: impl FnOnce(&Transaction<'_>) -> Result<T>) -> Result<T> {
-        let tx = self.conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+        let tx = self
+            .conn
+            .transaction_with_behavior(TransactionBehavior::Immediate)?;
         let out = f(&tx)?;
         tx.commit()?;
         Ok(out)

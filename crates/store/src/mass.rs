@@ -12,19 +12,31 @@ pub const MAX_MASS_G: f64 = 1e6;
 /// Grams to nanograms for a mass that must be > 0 (an addition, a take).
 pub fn positive_g_to_ng(what: &'static str, g: f64) -> Result<i64> {
     if !g.is_finite() || g <= 0.0 || g > MAX_MASS_G {
-        return Err(StoreError::InvalidMass { what, value: g, rule: "> 0 and at most 1000 kg" });
+        return Err(StoreError::InvalidMass {
+            what,
+            value: g,
+            rule: "> 0 and at most 1000 kg",
+        });
     }
     let ng = (g * NG_PER_G).round() as i64;
     if ng < 1 {
-        return Err(StoreError::InvalidMass { what, value: g, rule: "of at least 1 ng" });
+        return Err(StoreError::InvalidMass {
+            what,
+            value: g,
+            rule: "of at least 1 ng",
+        });
     }
     Ok(ng)
 }
 
 /// Grams to nanograms for a mass that may be zero (a target, a corrected total).
 pub fn nonneg_g_to_ng(what: &'static str, g: f64) -> Result<i64> {
-    if !g.is_finite() || g < 0.0 || g > MAX_MASS_G {
-        return Err(StoreError::InvalidMass { what, value: g, rule: ">= 0 and at most 1000 kg" });
+    if !g.is_finite() || !(0.0..=MAX_MASS_G).contains(&g) {
+        return Err(StoreError::InvalidMass {
+            what,
+            value: g,
+            rule: ">= 0 and at most 1000 kg",
+        });
     }
     Ok((g * NG_PER_G).round() as i64)
 }
@@ -40,7 +52,10 @@ pub fn ng_to_g(ng: i64) -> f64 {
 /// Requires `0 <= take <= sum(parts)` and every part `>= 0`.
 pub fn split_proportional(parts: &[i64], take: i64) -> Vec<i64> {
     let total: i128 = parts.iter().map(|&p| p as i128).sum();
-    assert!(take >= 0 && (take as i128) <= total, "split_proportional: take {take} outside 0..={total}");
+    assert!(
+        take >= 0 && (take as i128) <= total,
+        "split_proportional: take {take} outside 0..={total}"
+    );
     if total == 0 {
         return vec![0; parts.len()];
     }

@@ -21,17 +21,34 @@ impl Store {
             "SELECT id, name, kind, supplier, colour_ref, mix_ratio_a_per_b FROM materials ORDER BY kind, name",
         )?;
         let rows = st.query_map([], |r| {
-            Ok((r.get(0)?, r.get(1)?, r.get::<_, String>(2)?, r.get(3)?, r.get(4)?, r.get(5)?))
+            Ok((
+                r.get(0)?,
+                r.get(1)?,
+                r.get::<_, String>(2)?,
+                r.get(3)?,
+                r.get(4)?,
+                r.get(5)?,
+            ))
         })?;
         rows.map(|row| {
             let (id, name, kind, supplier, colour_ref, mix_ratio_a_per_b) = row?;
-            Ok(Material { id, name, kind: kind.parse()?, supplier, colour_ref, mix_ratio_a_per_b })
+            Ok(Material {
+                id,
+                name,
+                kind: kind.parse()?,
+                supplier,
+                colour_ref,
+                mix_ratio_a_per_b,
+            })
         })
         .collect()
     }
 
     pub fn material(&self, name: &str) -> Result<Material> {
-        self.materials()?.into_iter().find(|m| m.name == name).ok_or_else(|| StoreError::UnknownMaterial(name.into()))
+        self.materials()?
+            .into_iter()
+            .find(|m| m.name == name)
+            .ok_or_else(|| StoreError::UnknownMaterial(name.into()))
     }
 
     /// Receive a lot of a known material. Returns the lot and a warning if it is already past expiry.
@@ -45,18 +62,34 @@ impl Store {
              ORDER BY m.name, l.received, l.lot_number",
         )?;
         let rows = st.query_map([], |r| {
-            Ok((r.get(0)?, r.get(1)?, r.get::<_, String>(2)?, r.get(3)?, r.get(4)?, r.get(5)?))
+            Ok((
+                r.get(0)?,
+                r.get(1)?,
+                r.get::<_, String>(2)?,
+                r.get(3)?,
+                r.get(4)?,
+                r.get(5)?,
+            ))
         })?;
         rows.map(|row| {
             let (id, material, kind, lot_number, received, expiry) = row?;
-            Ok(Lot { id, material, material_kind: kind.parse()?, lot_number, received, expiry })
+            Ok(Lot {
+                id,
+                material,
+                material_kind: kind.parse()?,
+                lot_number,
+                received,
+                expiry,
+            })
         })
         .collect()
     }
 
     pub fn lot(&self, material: &str, lot_number: &str) -> Result<Lot> {
-        lot_by_number(&self.conn, material, lot_number)?
-            .ok_or_else(|| StoreError::UnknownLot { material: material.into(), lot_number: lot_number.into() })
+        lot_by_number(&self.conn, material, lot_number)?.ok_or_else(|| StoreError::UnknownLot {
+            material: material.into(),
+            lot_number: lot_number.into(),
+        })
     }
 }
 
@@ -72,7 +105,9 @@ pub(crate) fn insert_material(conn: &Connection, m: &NewMaterial) -> Result<Mate
         (_, None) => None,
     };
     if crate::rows::material_id(conn, &name)?.is_some() {
-        return Err(StoreError::Invalid(format!("a material named '{name}' already exists")));
+        return Err(StoreError::Invalid(format!(
+            "a material named '{name}' already exists"
+        )));
     }
     conn.execute(
         "INSERT INTO materials (name, kind, supplier, colour_ref, mix_ratio_a_per_b, created) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
@@ -100,7 +135,10 @@ pub(crate) fn insert_lot(conn: &Connection, lot: &NewLot) -> Result<(Lot, Vec<St
         }
     }
     if lot_by_number(conn, &lot.material, &lot_number)?.is_some() {
-        return Err(StoreError::Invalid(format!("lot '{lot_number}' of '{}' was already received", lot.material)));
+        return Err(StoreError::Invalid(format!(
+            "lot '{lot_number}' of '{}' was already received",
+            lot.material
+        )));
     }
     conn.execute(
         "INSERT INTO lots (material_id, lot_number, received, expiry, created) VALUES (?1, ?2, ?3, ?4, ?5)",

@@ -14,8 +14,10 @@ use crate::error::{Result, StoreError};
 static MIGRATIONS_DIR: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/../../migrations");
 
 /// The schema migrations, in order (`migrations/NN-name/up.sql` at the repository root).
-pub static MIGRATIONS: LazyLock<Migrations<'static>> =
-    LazyLock::new(|| Migrations::from_directory(&MIGRATIONS_DIR).expect("the embedded migrations directory is well-formed"));
+pub static MIGRATIONS: LazyLock<Migrations<'static>> = LazyLock::new(|| {
+    Migrations::from_directory(&MIGRATIONS_DIR)
+        .expect("the embedded migrations directory is well-formed")
+});
 
 /// How long a writer waits for another process's transaction before giving up.
 pub const BUSY_TIMEOUT: Duration = Duration::from_secs(10);
@@ -31,7 +33,9 @@ pub fn configure(conn: &Connection) -> Result<()> {
     conn.busy_timeout(BUSY_TIMEOUT)?;
     let mode: String = conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))?;
     if !mode.eq_ignore_ascii_case("wal") && !mode.eq_ignore_ascii_case("memory") {
-        return Err(StoreError::Invalid(format!("could not switch the database to WAL mode (got '{mode}')")));
+        return Err(StoreError::Invalid(format!(
+            "could not switch the database to WAL mode (got '{mode}')"
+        )));
     }
     conn.pragma_update(None, "synchronous", "FULL")?;
     conn.pragma_update(None, "foreign_keys", "ON")?;
@@ -59,16 +63,26 @@ pub struct OpenReport {
 pub fn open(path: &Path) -> Result<(Connection, OpenReport)> {
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|source| StoreError::Io { path: dir.display().to_string(), source })?;
+            std::fs::create_dir_all(dir).map_err(|source| StoreError::Io {
+                path: dir.display().to_string(),
+                source,
+            })?;
         }
     }
-    let existed = path.exists() && std::fs::metadata(path).map(|m| m.len() > 0).unwrap_or(false);
+    let existed = path.exists()
+        && std::fs::metadata(path)
+            .map(|m| m.len() > 0)
+            .unwrap_or(false);
     let mut conn = Connection::open(path)?;
     configure(&conn)?;
     let from_version = user_version(&conn)?;
     let known = latest_version();
     if from_version > known {
-        return Err(StoreError::NewerSchema { path: path.display().to_string(), found: from_version, known });
+        return Err(StoreError::NewerSchema {
+            path: path.display().to_string(),
+            found: from_version,
+            known,
+        });
     }
     let mut backup = None;
     if from_version < known {
@@ -76,7 +90,9 @@ pub fn open(path: &Path) -> Result<(Connection, OpenReport)> {
             let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%S%.3fZ");
             let name = format!(
                 "{}.pre-v{}-{stamp}.bak",
-                path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "lab.sqlite".into()),
+                path.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "lab.sqlite".into()),
                 from_version
             );
             let dest = path.with_file_name(name);
@@ -85,14 +101,23 @@ pub fn open(path: &Path) -> Result<(Connection, OpenReport)> {
         }
         MIGRATIONS.to_latest(&mut conn)?;
     }
-    let report = OpenReport { path: path.to_path_buf(), created: !existed, from_version, to_version: known, backup };
+    let report = OpenReport {
+        path: path.to_path_buf(),
+        created: !existed,
+        from_version,
+        to_version: known,
+        backup,
+    };
     Ok((conn, report))
 }
 
 /// A consistent copy of the live database (SQLite's online backup), safe while others write.
 pub fn backup_to(conn: &Connection, dest: &Path) -> Result<()> {
     if dest.exists() {
-        return Err(StoreError::Invalid(format!("{} already exists; choose a new backup path", dest.display())));
+        return Err(StoreError::Invalid(format!(
+            "{} already exists; choose a new backup path",
+            dest.display()
+        )));
     }
     conn.backup("main", dest, None::<fn(rusqlite::backup::Progress)>)?;
     Ok(())

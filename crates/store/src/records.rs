@@ -12,10 +12,18 @@ use crate::Store;
 impl Store {
     /// Describe a cured sample container: its thickness, the recipe it was made to, and the
     /// dilution set (measurement database) it belongs to.
-    pub fn set_sample(&mut self, label: &str, thickness_mm: Option<f64>, recipe: Option<&serde_json::Value>, dilution_set: Option<&str>) -> Result<()> {
+    pub fn set_sample(
+        &mut self,
+        label: &str,
+        thickness_mm: Option<f64>,
+        recipe: Option<&serde_json::Value>,
+        dilution_set: Option<&str>,
+    ) -> Result<()> {
         if let Some(t) = thickness_mm {
             if !t.is_finite() || t <= 0.0 {
-                return Err(StoreError::Invalid(format!("thickness {t} mm is not valid; give a thickness > 0 mm")));
+                return Err(StoreError::Invalid(format!(
+                    "thickness {t} mm is not valid; give a thickness > 0 mm"
+                )));
             }
         }
         let recipe = recipe.map(serde_json::to_string).transpose()?;
@@ -35,8 +43,16 @@ impl Store {
     }
 
     /// Attach a measurement (the Measurement JSON) to a sample; returns its id.
-    pub fn add_measurement(&mut self, sample_label: &str, measurement: &serde_json::Value) -> Result<i64> {
-        let name = measurement.get("name").and_then(|n| n.as_str()).unwrap_or(sample_label).to_string();
+    pub fn add_measurement(
+        &mut self,
+        sample_label: &str,
+        measurement: &serde_json::Value,
+    ) -> Result<i64> {
+        let name = measurement
+            .get("name")
+            .and_then(|n| n.as_str())
+            .unwrap_or(sample_label)
+            .to_string();
         let json = serde_json::to_string(measurement)?;
         self.write(|tx| {
             let row = require_container(tx, sample_label)?;
@@ -86,7 +102,13 @@ impl Store {
         self.load_named("recipes", "recipe_json", name)
     }
 
-    fn save_named(&mut self, table: &str, column: &str, provenance: Option<&str>, value: &serde_json::Value) -> Result<()> {
+    fn save_named(
+        &mut self,
+        table: &str,
+        column: &str,
+        provenance: Option<&str>,
+        value: &serde_json::Value,
+    ) -> Result<()> {
         let name = value
             .get("name")
             .and_then(|n| n.as_str())
@@ -97,9 +119,17 @@ impl Store {
             let sql = format!(
                 "INSERT INTO {table} (name, {column}, created{}) VALUES (?1, ?2, ?3{})
                  ON CONFLICT (name) DO UPDATE SET {column} = excluded.{column}{}",
-                if provenance.is_some() { ", provenance" } else { "" },
+                if provenance.is_some() {
+                    ", provenance"
+                } else {
+                    ""
+                },
                 if provenance.is_some() { ", ?4" } else { "" },
-                if provenance.is_some() { ", provenance = excluded.provenance" } else { "" },
+                if provenance.is_some() {
+                    ", provenance = excluded.provenance"
+                } else {
+                    ""
+                },
             );
             match provenance {
                 Some(p) => tx.execute(&sql, params![name, json, crate::now(), p])?,
@@ -112,9 +142,14 @@ impl Store {
     fn load_named(&self, table: &str, column: &str, name: &str) -> Result<serde_json::Value> {
         let json: Option<String> = self
             .conn
-            .query_row(&format!("SELECT {column} FROM {table} WHERE name = ?1"), [name], |r| r.get(0))
+            .query_row(
+                &format!("SELECT {column} FROM {table} WHERE name = ?1"),
+                [name],
+                |r| r.get(0),
+            )
             .optional()?;
-        let json = json.ok_or_else(|| StoreError::Invalid(format!("no entry named '{name}' in {table}")))?;
+        let json =
+            json.ok_or_else(|| StoreError::Invalid(format!("no entry named '{name}' in {table}")))?;
         Ok(serde_json::from_str(&json)?)
     }
 }

@@ -9,7 +9,10 @@ use crate::domain::*;
 use crate::error::{Result, StoreError};
 use crate::mass::{ng_to_g, nonneg_g_to_ng, positive_g_to_ng, split_proportional};
 use crate::materials::expiry_warning;
-use crate::rows::{clean_name, components_ng, container_row, container_row_by_id, lot_by_number, require_container, ContainerRow};
+use crate::rows::{
+    clean_name, components_ng, container_row, container_row_by_id, lot_by_number,
+    require_container, ContainerRow,
+};
 use crate::Store;
 
 impl Store {
@@ -35,7 +38,9 @@ impl Store {
     }
 
     pub fn weighing(&self, id: WeighingId) -> Result<Weighing> {
-        weighings_where(&self.conn, "w.id = ?1", params![id])?.pop().ok_or(StoreError::UnknownWeighing(id))
+        weighings_where(&self.conn, "w.id = ?1", params![id])?
+            .pop()
+            .ok_or(StoreError::UnknownWeighing(id))
     }
 
     /// Every weighing, oldest first.
@@ -46,7 +51,11 @@ impl Store {
     /// Weighings into or out of a container, oldest first.
     pub fn weighings_of(&self, label: &str) -> Result<Vec<Weighing>> {
         let row = require_container(&self.conn, label)?;
-        weighings_where(&self.conn, "w.target_container_id = ?1 OR w.source_container_id = ?1", params![row.id])
+        weighings_where(
+            &self.conn,
+            "w.target_container_id = ?1 OR w.source_container_id = ?1",
+            params![row.id],
+        )
     }
 }
 
@@ -54,7 +63,11 @@ fn check_seen(row: &ContainerRow, seen: Option<f64>) -> Result<()> {
     if let Some(seen_g) = seen {
         let seen_ng = nonneg_g_to_ng("the seen mass", seen_g)?;
         if seen_ng != row.mass_ng {
-            return Err(StoreError::StaleMass { label: row.label.clone(), seen_g, current_g: ng_to_g(row.mass_ng) });
+            return Err(StoreError::StaleMass {
+                label: row.label.clone(),
+                seen_g,
+                current_g: ng_to_g(row.mass_ng),
+            });
         }
     }
     Ok(())
@@ -62,13 +75,20 @@ fn check_seen(row: &ContainerRow, seen: Option<f64>) -> Result<()> {
 
 fn require_open(row: &ContainerRow) -> Result<()> {
     if row.state != ContainerState::Open {
-        return Err(StoreError::NotOpen { label: row.label.clone(), state: row.state.to_string() });
+        return Err(StoreError::NotOpen {
+            label: row.label.clone(),
+            state: row.state.to_string(),
+        });
     }
     Ok(())
 }
 
 /// The per-material masses a take of `take_ng` from a container carries along.
-fn take_from_container(conn: &Connection, row: &ContainerRow, take_ng: i64) -> Result<Vec<(MaterialId, i64)>> {
+fn take_from_container(
+    conn: &Connection,
+    row: &ContainerRow,
+    take_ng: i64,
+) -> Result<Vec<(MaterialId, i64)>> {
     if take_ng > row.mass_ng {
         return Err(StoreError::InsufficientMass {
             label: row.label.clone(),
@@ -85,21 +105,36 @@ fn take_from_container(conn: &Connection, row: &ContainerRow, take_ng: i64) -> R
         )));
     }
     let shares = split_proportional(&parts, take_ng);
-    Ok(comps.iter().zip(shares).map(|(&(m, _), s)| (m, s)).collect())
+    Ok(comps
+        .iter()
+        .zip(shares)
+        .map(|(&(m, _), s)| (m, s))
+        .collect())
 }
 
-fn check_plan(conn: &Connection, plan_id: Option<PlanId>, step_id: &Option<String>, completes: bool) -> Result<()> {
+fn check_plan(
+    conn: &Connection,
+    plan_id: Option<PlanId>,
+    step_id: &Option<String>,
+    completes: bool,
+) -> Result<()> {
     if let Some(p) = plan_id {
-        let exists: Option<i64> = conn.query_row("SELECT id FROM plans WHERE id = ?1", [p], |r| r.get(0)).optional()?;
+        let exists: Option<i64> = conn
+            .query_row("SELECT id FROM plans WHERE id = ?1", [p], |r| r.get(0))
+            .optional()?;
         if exists.is_none() {
             return Err(StoreError::UnknownPlan(p));
         }
     }
     if completes && (plan_id.is_none() || step_id.is_none()) {
-        return Err(StoreError::Invalid("a weighing that completes a step needs both plan_id and step_id".into()));
+        return Err(StoreError::Invalid(
+            "a weighing that completes a step needs both plan_id and step_id".into(),
+        ));
     }
     if step_id.is_some() && plan_id.is_none() {
-        return Err(StoreError::Invalid("a weighing with a step_id needs its plan_id".into()));
+        return Err(StoreError::Invalid(
+            "a weighing with a step_id needs its plan_id".into(),
+        ));
     }
     Ok(())
 }
@@ -122,9 +157,16 @@ fn record(conn: &Connection, w: &NewWeighing) -> Result<Recorded> {
             let deltas = take_from_container(conn, &row, take_ng)?;
             (Some(row), None, deltas)
         }
-        Source::Lot { material, lot_number } => {
-            let lot = lot_by_number(conn, material, lot_number)?
-                .ok_or_else(|| StoreError::UnknownLot { material: material.clone(), lot_number: lot_number.clone() })?;
+        Source::Lot {
+            material,
+            lot_number,
+        } => {
+            let lot = lot_by_number(conn, material, lot_number)?.ok_or_else(|| {
+                StoreError::UnknownLot {
+                    material: material.clone(),
+                    lot_number: lot_number.clone(),
+                }
+            })?;
             if lot.is_expired_on(crate::today()) {
                 warnings.push(expiry_warning(&lot));
             }
@@ -160,7 +202,10 @@ fn record(conn: &Connection, w: &NewWeighing) -> Result<Recorded> {
         },
     };
     if source_row.as_ref().is_some_and(|s| s.id == target_id) {
-        return Err(StoreError::Invalid(format!("source and target are the same container '{}'", w.target.label)));
+        return Err(StoreError::Invalid(format!(
+            "source and target are the same container '{}'",
+            w.target.label
+        )));
     }
 
     let raw = serde_json::to_string(&w.raw_frames)?;
@@ -193,7 +238,12 @@ fn record(conn: &Connection, w: &NewWeighing) -> Result<Recorded> {
     }
     apply_movement(conn, target_id, "transfer", Some(weighing_id), &deltas)?;
     if w.completes_step {
-        crate::plans::insert_done(conn, w.plan_id.unwrap_or_default(), w.step_id.as_deref().unwrap_or_default(), Some(weighing_id))?;
+        crate::plans::insert_done(
+            conn,
+            w.plan_id.unwrap_or_default(),
+            w.step_id.as_deref().unwrap_or_default(),
+            Some(weighing_id),
+        )?;
     }
     Ok(Recorded {
         weighing_id,
@@ -207,10 +257,21 @@ fn record(conn: &Connection, w: &NewWeighing) -> Result<Recorded> {
     })
 }
 
+/// plan, step, source container, source lot, target, target_g, actual_ng of the corrected row.
+type OrigRow = (
+    Option<PlanId>,
+    Option<String>,
+    Option<ContainerId>,
+    Option<LotId>,
+    ContainerId,
+    Option<f64>,
+    i64,
+);
+
 fn correct(conn: &Connection, c: &NewCorrection) -> Result<Recorded> {
     let new_ng = nonneg_g_to_ng("the corrected mass (actual_g)", c.actual_g)?;
     let operator = clean_name("the operator", &c.operator)?;
-    let orig: (Option<PlanId>, Option<String>, Option<ContainerId>, Option<LotId>, ContainerId, Option<f64>, i64) = conn
+    let orig: OrigRow = conn
         .query_row(
             "SELECT plan_id, step_id, source_container_id, source_lot_id, target_container_id, target_g, actual_ng
              FROM weighings WHERE id = ?1",
@@ -221,7 +282,11 @@ fn correct(conn: &Connection, c: &NewCorrection) -> Result<Recorded> {
         .ok_or(StoreError::UnknownWeighing(c.corrects))?;
     let (plan_id, step_id, src_c, src_l, target_id, target_g, old_ng) = orig;
     if let Some(by) = conn
-        .query_row("SELECT id FROM weighings WHERE corrects_id = ?1", [c.corrects], |r| r.get::<_, i64>(0))
+        .query_row(
+            "SELECT id FROM weighings WHERE corrects_id = ?1",
+            [c.corrects],
+            |r| r.get::<_, i64>(0),
+        )
         .optional()?
     {
         return Err(StoreError::AlreadyCorrected { id: c.corrects, by });
@@ -241,7 +306,9 @@ fn correct(conn: &Connection, c: &NewCorrection) -> Result<Recorded> {
             }
             None => {
                 let material: MaterialId =
-                    conn.query_row("SELECT material_id FROM lots WHERE id = ?1", [src_l], |r| r.get(0))?;
+                    conn.query_row("SELECT material_id FROM lots WHERE id = ?1", [src_l], |r| {
+                        r.get(0)
+                    })?;
                 vec![(material, delta)]
             }
         }
@@ -251,7 +318,10 @@ fn correct(conn: &Connection, c: &NewCorrection) -> Result<Recorded> {
         require_open(&target)?;
         if let Some(s) = &source {
             if s.state == ContainerState::Discarded {
-                return Err(StoreError::NotOpen { label: s.label.clone(), state: s.state.to_string() });
+                return Err(StoreError::NotOpen {
+                    label: s.label.clone(),
+                    state: s.state.to_string(),
+                });
             }
         }
         let chain = correction_chain(conn, c.corrects)?;
@@ -261,17 +331,22 @@ fn correct(conn: &Connection, c: &NewCorrection) -> Result<Recorded> {
                 "SELECT mc.material_id, mc.delta_ng FROM movement_components mc JOIN movements m ON m.id = mc.movement_id
                  WHERE m.weighing_id = ?1 AND m.container_id = ?2",
             )?;
-            for row in st.query_map(params![wid, target_id], |r| Ok((r.get::<_, i64>(0)?, r.get::<_, i64>(1)?)))? {
+            for row in st.query_map(params![wid, target_id], |r| {
+                Ok((r.get::<_, i64>(0)?, r.get::<_, i64>(1)?))
+            })? {
                 let (m, d) = row?;
                 *brought.entry(m).or_default() += d;
             }
         }
         let parts: Vec<i64> = brought.values().map(|&v| v.max(0)).collect();
         if back > parts.iter().sum::<i64>() {
-            return Err(StoreError::Invalid("the correction would return more than the weighing brought".into()));
+            return Err(StoreError::Invalid(
+                "the correction would return more than the weighing brought".into(),
+            ));
         }
         let shares = split_proportional(&parts, back);
-        let current: std::collections::HashMap<MaterialId, i64> = components_ng(conn, target_id)?.into_iter().collect();
+        let current: std::collections::HashMap<MaterialId, i64> =
+            components_ng(conn, target_id)?.into_iter().collect();
         let moves: Vec<(MaterialId, i64)> = brought.keys().copied().zip(shares).collect();
         for &(m, s) in &moves {
             if s > current.get(&m).copied().unwrap_or(0) {
@@ -344,11 +419,15 @@ fn correct(conn: &Connection, c: &NewCorrection) -> Result<Recorded> {
 pub(crate) fn correction_chain(conn: &Connection, id: WeighingId) -> Result<Vec<WeighingId>> {
     let mut chain = vec![id];
     let mut cur = id;
-    while let Some(prev) =
-        conn.query_row("SELECT corrects_id FROM weighings WHERE id = ?1", [cur], |r| r.get::<_, Option<i64>>(0))?
-    {
+    while let Some(prev) = conn.query_row(
+        "SELECT corrects_id FROM weighings WHERE id = ?1",
+        [cur],
+        |r| r.get::<_, Option<i64>>(0),
+    )? {
         if chain.contains(&prev) || chain.len() > 10_000 {
-            return Err(StoreError::Invalid(format!("weighing {id} has a circular correction chain; run `tintlab db check`")));
+            return Err(StoreError::Invalid(format!(
+                "weighing {id} has a circular correction chain; run `tintlab db check`"
+            )));
         }
         chain.push(prev);
         cur = prev;
@@ -356,7 +435,11 @@ pub(crate) fn correction_chain(conn: &Connection, id: WeighingId) -> Result<Vec<
     Ok(chain)
 }
 
-pub(crate) fn weighings_where(conn: &Connection, cond: &str, p: &[&dyn rusqlite::ToSql]) -> Result<Vec<Weighing>> {
+pub(crate) fn weighings_where(
+    conn: &Connection,
+    cond: &str,
+    p: &[&dyn rusqlite::ToSql],
+) -> Result<Vec<Weighing>> {
     let mut st = conn.prepare_cached(&format!(
         "SELECT w.id, w.plan_id, w.step_id, sc.label, sm.name, sl.lot_number, tc.label, w.target_g, w.actual_g,
                 w.stable, w.raw_frames, w.balance_id, w.operator, w.created, w.corrects_id, w.note
@@ -372,7 +455,10 @@ pub(crate) fn weighings_where(conn: &Connection, cond: &str, p: &[&dyn rusqlite:
     while let Some(r) = rows.next()? {
         let source = match r.get::<_, Option<String>>(3)? {
             Some(label) => SourceRef::Container { label },
-            None => SourceRef::Lot { material: r.get(4)?, lot_number: r.get(5)? },
+            None => SourceRef::Lot {
+                material: r.get(4)?,
+                lot_number: r.get(5)?,
+            },
         };
         let raw: String = r.get(10)?;
         out.push(Weighing {

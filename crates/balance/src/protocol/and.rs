@@ -5,7 +5,10 @@
 //! Errors `EC,Exx`; identification `?TN` (model) and `?SN` (serial) answer `TN,...`/`SN,...`
 //! (from A&D manuals, unverified on every model).
 
-use super::{ascii_text, fmt_decimal, parse_decimal, strip_eol, Command, Frame, FrameError, IdentityField, WeightFrame};
+use super::{
+    ascii_text, fmt_decimal, parse_decimal, strip_eol, Command, Frame, FrameError, IdentityField,
+    WeightFrame,
+};
 
 pub const LINE_LEN: usize = 15;
 
@@ -32,8 +35,14 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
         match head {
             "EC" => {
                 let code = rest.trim();
-                if code.len() == 3 && code.starts_with('E') && code[1..].bytes().all(|b| b.is_ascii_digit()) {
-                    return Ok(Frame::ErrorReply { code: format!("EC,{code}"), meaning: err_meaning(code).into() });
+                if code.len() == 3
+                    && code.starts_with('E')
+                    && code[1..].bytes().all(|b| b.is_ascii_digit())
+                {
+                    return Ok(Frame::ErrorReply {
+                        code: format!("EC,{code}"),
+                        meaning: err_meaning(code).into(),
+                    });
                 }
                 return Err(FrameError::new("malformed error reply"));
             }
@@ -47,15 +56,23 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
                 if t.is_empty() {
                     return Err(FrameError::new("empty identification"));
                 }
-                return Ok(Frame::Identity { echo: None, field, text: t.to_string() });
+                return Ok(Frame::Identity {
+                    echo: None,
+                    field,
+                    text: t.to_string(),
+                });
             }
             _ => {}
         }
     }
     if text.len() != LINE_LEN {
-        return Err(FrameError::new(format!("A&D weight lines have 15 characters, this one {}", text.len())));
+        return Err(FrameError::new(format!(
+            "A&D weight lines have 15 characters, this one {}",
+            text.len()
+        )));
     }
-    let (head, comma, value_field, unit_field) = (&text[0..2], &text[2..3], &text[3..12], &text[12..15]);
+    let (head, comma, value_field, unit_field) =
+        (&text[0..2], &text[2..3], &text[3..12], &text[12..15]);
     if comma != "," {
         return Err(FrameError::new("no comma after the header"));
     }
@@ -66,14 +83,29 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
     if head == "OL" {
         // The value is all 9s (some models print an exponent form): only its sign matters.
         let nines = format!("{}{}", &value_field[1..], unit_field);
-        if !nines.trim().bytes().all(|b| b.is_ascii_alphanumeric() || b == b'.' || b == b'+' || b == b' ') {
+        if !nines
+            .trim()
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'.' || b == b'+' || b == b' ')
+        {
             return Err(FrameError::new("malformed overload line"));
         }
-        return Ok(if sign == b'-' { Frame::Underload { echo: None } } else { Frame::Overload { echo: None } });
+        return Ok(if sign == b'-' {
+            Frame::Underload { echo: None }
+        } else {
+            Frame::Overload { echo: None }
+        });
     }
     let unit = unit_field.trim_start_matches(' ');
-    if unit.is_empty() || unit.contains(' ') || !unit.bytes().all(|b| b.is_ascii_alphabetic() || b == b'%' || b == b'/') {
-        return Err(FrameError::new(format!("{unit_field:?} is not a unit field")));
+    if unit.is_empty()
+        || unit.contains(' ')
+        || !unit
+            .bytes()
+            .all(|b| b.is_ascii_alphabetic() || b == b'%' || b == b'/')
+    {
+        return Err(FrameError::new(format!(
+            "{unit_field:?} is not a unit field"
+        )));
     }
     let stable = match head {
         "ST" => true,
@@ -87,7 +119,15 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
     let (value, decimals) = parse_decimal(value_field)?;
     // QT is a piece count, whatever the unit field says.
     let unit = if head == "QT" { "PC" } else { unit };
-    Ok(Frame::Weight { echo: None, weight: WeightFrame { value, unit: unit.to_string(), stable, decimals } })
+    Ok(Frame::Weight {
+        echo: None,
+        weight: WeightFrame {
+            value,
+            unit: unit.to_string(),
+            stable,
+            decimals,
+        },
+    })
 }
 
 fn err_meaning(code: &str) -> &'static str {
@@ -106,7 +146,11 @@ fn err_meaning(code: &str) -> &'static str {
 /// `ST,+00123.45  g`: sign then the value zero-padded to 8 characters.
 pub fn format_weight(value: f64, decimals: u8, unit: &str, stable: bool) -> String {
     let head = if stable { "ST" } else { "US" };
-    let sign = if value < 0.0 && fmt_decimal(value, decimals).starts_with('-') { '-' } else { '+' };
+    let sign = if value < 0.0 && fmt_decimal(value, decimals).starts_with('-') {
+        '-'
+    } else {
+        '+'
+    };
     let digits = fmt_decimal(value.abs(), decimals);
     format!("{head},{sign}{digits:0>8}{unit:>3}\r\n")
 }

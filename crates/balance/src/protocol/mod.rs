@@ -34,7 +34,10 @@ pub struct WeightFrame {
 pub enum Frame {
     /// A weight. `echo` is the command name the reply names (MT-SICS `S`, `T`), when the protocol
     /// has one.
-    Weight { echo: Option<String>, weight: WeightFrame },
+    Weight {
+        echo: Option<String>,
+        weight: WeightFrame,
+    },
     /// More than the balance's capacity on the pan.
     Overload { echo: Option<String> },
     /// Below the balance's lower limit (pan missing, tare too large).
@@ -43,9 +46,16 @@ pub enum Frame {
     Done { echo: Option<String> },
     /// The balance understood the command but could not carry it out now (MT-SICS status `I`
     /// busy or could not settle, `L` logical error).
-    Refused { echo: Option<String>, reason: String },
+    Refused {
+        echo: Option<String>,
+        reason: String,
+    },
     /// Identification text (model, serial number). `field` names which one when known.
-    Identity { echo: Option<String>, field: IdentityField, text: String },
+    Identity {
+        echo: Option<String>,
+        field: IdentityField,
+        text: String,
+    },
     /// An error reply: MT-SICS `ES`/`ET`/`EL`, SBI `Err ###`, Ohaus `ES`, A&D `EC,Exx`.
     ErrorReply { code: String, meaning: String },
     /// A status line that is neither a weight nor an error (SBI `Stat`, `Cal. Ext.`).
@@ -70,7 +80,9 @@ pub struct FrameError {
 
 impl FrameError {
     pub(crate) fn new(reason: impl Into<String>) -> Self {
-        FrameError { reason: reason.into() }
+        FrameError {
+            reason: reason.into(),
+        }
     }
 }
 
@@ -123,8 +135,12 @@ pub enum ProtocolKind {
 }
 
 impl ProtocolKind {
-    pub const ALL: [ProtocolKind; 4] =
-        [ProtocolKind::MtSics, ProtocolKind::Sbi, ProtocolKind::Ohaus, ProtocolKind::And];
+    pub const ALL: [ProtocolKind; 4] = [
+        ProtocolKind::MtSics,
+        ProtocolKind::Sbi,
+        ProtocolKind::Ohaus,
+        ProtocolKind::And,
+    ];
 
     /// The name used on the command line and in JSON.
     pub fn name(self) -> &'static str {
@@ -185,16 +201,26 @@ impl ProtocolKind {
         use crate::settings::SerialSettings as S;
         match self {
             ProtocolKind::MtSics => {
-                vec![S::parse("9600 8N1 xon").unwrap(), S::parse("9600 8N1").unwrap(), S::parse("9600 7E1 xon").unwrap()]
+                vec![
+                    S::parse("9600 8N1 xon").unwrap(),
+                    S::parse("9600 8N1").unwrap(),
+                    S::parse("9600 7E1 xon").unwrap(),
+                ]
             }
             ProtocolKind::Sbi => vec![
                 S::parse("9600 8O1").unwrap(),
                 S::parse("1200 7O1 rts").unwrap(),
                 S::parse("19200 8N1").unwrap(),
             ],
-            ProtocolKind::Ohaus => vec![S::parse("9600 8N1").unwrap(), S::parse("2400 7N2").unwrap()],
+            ProtocolKind::Ohaus => {
+                vec![S::parse("9600 8N1").unwrap(), S::parse("2400 7N2").unwrap()]
+            }
             ProtocolKind::And => {
-                vec![S::parse("2400 7E1").unwrap(), S::parse("9600 7E1").unwrap(), S::parse("19200 8N1").unwrap()]
+                vec![
+                    S::parse("2400 7E1").unwrap(),
+                    S::parse("9600 7E1").unwrap(),
+                    S::parse("19200 8N1").unwrap(),
+                ]
             }
         }
     }
@@ -222,7 +248,9 @@ impl FromStr for ProtocolKind {
             "sbi" | "sartorius" => Ok(ProtocolKind::Sbi),
             "ohaus" => Ok(ProtocolKind::Ohaus),
             "and" | "a&d" | "a-and-d" => Ok(ProtocolKind::And),
-            other => Err(format!("unknown balance protocol {other:?}: use mt-sics, sbi, ohaus or and")),
+            other => Err(format!(
+                "unknown balance protocol {other:?}: use mt-sics, sbi, ohaus or and"
+            )),
         }
     }
 }
@@ -232,10 +260,16 @@ fn generic_reply_matches(cmd: Command, frame: &Frame) -> bool {
     match cmd {
         Command::ReadNow | Command::ReadStable => matches!(
             frame,
-            Frame::Weight { .. } | Frame::Overload { .. } | Frame::Underload { .. } | Frame::ErrorReply { .. }
+            Frame::Weight { .. }
+                | Frame::Overload { .. }
+                | Frame::Underload { .. }
+                | Frame::ErrorReply { .. }
         ),
         Command::Tare | Command::Zero | Command::CancelStream => {
-            matches!(frame, Frame::Done { .. } | Frame::Refused { .. } | Frame::ErrorReply { .. })
+            matches!(
+                frame,
+                Frame::Done { .. } | Frame::Refused { .. } | Frame::ErrorReply { .. }
+            )
         }
         Command::IdentifyModel | Command::IdentifySerial => {
             matches!(frame, Frame::Identity { .. } | Frame::ErrorReply { .. })
@@ -252,7 +286,9 @@ pub(crate) fn strip_eol(line: &[u8]) -> &[u8] {
 /// The line as text when it is printable ASCII (space to tilde) only.
 pub(crate) fn ascii_text(line: &[u8]) -> Result<&str, FrameError> {
     if let Some(b) = line.iter().find(|b| !(0x20..=0x7e).contains(*b)) {
-        return Err(FrameError::new(format!("byte 0x{b:02x} is not printable ASCII")));
+        return Err(FrameError::new(format!(
+            "byte 0x{b:02x} is not printable ASCII"
+        )));
     }
     // Printable ASCII is valid UTF-8.
     std::str::from_utf8(line).map_err(|_| FrameError::new("not ASCII"))
@@ -276,9 +312,13 @@ pub(crate) fn parse_decimal(s: &str) -> Result<(f64, u8), FrameError> {
     }
     let decimals = frac.map_or(0, str::len);
     if int.len() + decimals > 12 {
-        return Err(FrameError::new(format!("{s:?} has more digits than any balance shows")));
+        return Err(FrameError::new(format!(
+            "{s:?} has more digits than any balance shows"
+        )));
     }
-    let v: f64 = body.parse().map_err(|_| FrameError::new(format!("{s:?} is not a number")))?;
+    let v: f64 = body
+        .parse()
+        .map_err(|_| FrameError::new(format!("{s:?} is not a number")))?;
     Ok((if neg { -v } else { v }, decimals as u8))
 }
 

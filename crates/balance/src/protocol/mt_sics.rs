@@ -2,10 +2,15 @@
 //! Status S stable, D dynamic, A done, I busy / could not settle, L logical error, + overload,
 //! - underload; `ES`, `ET`, `EL` are error replies without a status.
 
-use super::{ascii_text, fmt_decimal, parse_decimal, strip_eol, Command, Frame, FrameError, IdentityField, WeightFrame};
+use super::{
+    ascii_text, fmt_decimal, parse_decimal, strip_eol, Command, Frame, FrameError, IdentityField,
+    WeightFrame,
+};
 
 /// Command names whose replies tintlab understands.
-const KNOWN: [&str; 11] = ["S", "SI", "SIR", "T", "TI", "Z", "ZI", "I1", "I2", "I3", "I4"];
+const KNOWN: [&str; 11] = [
+    "S", "SI", "SIR", "T", "TI", "Z", "ZI", "I1", "I2", "I3", "I4",
+];
 
 pub fn command_bytes(cmd: Command) -> Option<&'static [u8]> {
     Some(match cmd {
@@ -24,8 +29,18 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
     let text = ascii_text(strip_eol(line))?;
     let text = text.trim_end_matches(' ');
     match text {
-        "ES" => return Ok(err("ES", "syntax error: the balance did not recognise the command")),
-        "ET" => return Ok(err("ET", "transmission error: parity or overrun; check the serial settings")),
+        "ES" => {
+            return Ok(err(
+                "ES",
+                "syntax error: the balance did not recognise the command",
+            ))
+        }
+        "ET" => {
+            return Ok(err(
+                "ET",
+                "transmission error: parity or overrun; check the serial settings",
+            ))
+        }
         "EL" => return Ok(err("EL", "logical error: the command cannot be executed")),
         _ => {}
     }
@@ -34,7 +49,9 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
     if !KNOWN.contains(&cmd) {
         return Err(FrameError::new(format!("unknown MT-SICS reply {cmd:?}")));
     }
-    let status = fields.next().ok_or_else(|| FrameError::new("no status field"))?;
+    let status = fields
+        .next()
+        .ok_or_else(|| FrameError::new("no status field"))?;
     let rest = fields.next().unwrap_or("");
     let echo = Some(cmd.to_string());
     // I-commands carry a quoted text.
@@ -53,7 +70,11 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
             "I4" => IdentityField::Serial,
             _ => IdentityField::Other,
         };
-        return Ok(Frame::Identity { echo, field, text: inner.to_string() });
+        return Ok(Frame::Identity {
+            echo,
+            field,
+            text: inner.to_string(),
+        });
     }
     let reply_cmd = match cmd {
         "SI" | "SIR" => "S",
@@ -65,16 +86,30 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
     match status {
         "S" | "D" if reply_cmd != "Z" => {
             let mut parts = rest.split(' ').filter(|p| !p.is_empty());
-            let value = parts.next().ok_or_else(|| FrameError::new("no weight value"))?;
+            let value = parts
+                .next()
+                .ok_or_else(|| FrameError::new("no weight value"))?;
             let unit = parts.next().ok_or_else(|| FrameError::new("no unit"))?;
             if parts.next().is_some() {
                 return Err(FrameError::new("unexpected text after the unit"));
             }
-            if !unit.bytes().all(|b| b.is_ascii_alphabetic() || b == b'/' || b == b'%') {
+            if unit.len() > 5
+                || !unit
+                    .bytes()
+                    .all(|b| b.is_ascii_alphabetic() || b == b'/' || b == b'%')
+            {
                 return Err(FrameError::new(format!("{unit:?} is not a unit")));
             }
             let (value, decimals) = parse_decimal(value)?;
-            Ok(Frame::Weight { echo, weight: WeightFrame { value, unit: unit.into(), stable: status == "S", decimals } })
+            Ok(Frame::Weight {
+                echo,
+                weight: WeightFrame {
+                    value,
+                    unit: unit.into(),
+                    stable: status == "S",
+                    decimals,
+                },
+            })
         }
         "A" | "D" | "S" if reply_cmd == "Z" => no_rest(rest, Frame::Done { echo }),
         _ => status_only(echo, status, rest),
@@ -85,8 +120,14 @@ fn status_only(echo: Option<String>, status: &str, rest: &str) -> Result<Frame, 
     let frame = match status {
         "+" => Frame::Overload { echo },
         "-" => Frame::Underload { echo },
-        "I" => Frame::Refused { echo, reason: "balance busy or could not settle".into() },
-        "L" => Frame::Refused { echo, reason: "logical error (command not executable now)".into() },
+        "I" => Frame::Refused {
+            echo,
+            reason: "balance busy or could not settle".into(),
+        },
+        "L" => Frame::Refused {
+            echo,
+            reason: "logical error (command not executable now)".into(),
+        },
         other => return Err(FrameError::new(format!("unexpected status {other:?}"))),
     };
     no_rest(rest, frame)
@@ -101,7 +142,10 @@ fn no_rest(rest: &str, frame: Frame) -> Result<Frame, FrameError> {
 }
 
 fn err(code: &str, meaning: &str) -> Frame {
-    Frame::ErrorReply { code: code.into(), meaning: meaning.into() }
+    Frame::ErrorReply {
+        code: code.into(),
+        meaning: meaning.into(),
+    }
 }
 
 pub fn reply_matches(cmd: Command, frame: &Frame) -> bool {
@@ -128,7 +172,10 @@ pub fn reply_matches(cmd: Command, frame: &Frame) -> bool {
 /// `S S     100.00 g`: the value right-aligned in 10 characters, sign inside the field.
 pub fn format_weight(echo: &str, value: f64, decimals: u8, unit: &str, stable: bool) -> String {
     let status = if stable { 'S' } else { 'D' };
-    format!("{echo} {status} {:>10} {unit}\r\n", fmt_decimal(value, decimals))
+    format!(
+        "{echo} {status} {:>10} {unit}\r\n",
+        fmt_decimal(value, decimals)
+    )
 }
 
 /// `S +`, `T I`, `Z A`: a status-only reply.

@@ -4,7 +4,9 @@
 //! in front). A blank unit field means "not stable" on the models that send it. Special lines:
 //! `High` (overload), `Low` (underload), `Err ###`, `Stat ...`, `Cal. Ext.`.
 
-use super::{ascii_text, fmt_decimal, parse_decimal, strip_eol, Command, Frame, FrameError, WeightFrame};
+use super::{
+    ascii_text, fmt_decimal, parse_decimal, strip_eol, Command, Frame, FrameError, WeightFrame,
+};
 
 /// Printable characters of a 16-character line (without CR LF).
 pub const DATA_LEN: usize = 14;
@@ -40,15 +42,25 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
             match id {
                 // Net and gross both read what is on the pan over the tare (gross = net untared).
                 "N" | "NET" | "Net" | "G" | "G#" => data,
-                "" => return Err(FrameError::new("22-character line without an identification")),
+                "" => {
+                    return Err(FrameError::new(
+                        "22-character line without an identification",
+                    ))
+                }
                 other if other.bytes().all(|b| b.is_ascii_graphic()) && !other.contains(' ') => {
                     // Tare and other identified values are not the reading on the pan.
-                    return Ok(Frame::Status { text: text.trim().to_string() });
+                    return Ok(Frame::Status {
+                        text: text.trim().to_string(),
+                    });
                 }
                 _ => return Err(FrameError::new("malformed identification field")),
             }
         }
-        n => return Err(FrameError::new(format!("SBI lines have 14 or 20 characters before CR LF, this one {n}"))),
+        n => {
+            return Err(FrameError::new(format!(
+                "SBI lines have 14 or 20 characters before CR LF, this one {n}"
+            )))
+        }
     };
     let b = data.as_bytes();
     let negative = match b[0] {
@@ -62,16 +74,32 @@ pub fn parse_line(line: &[u8]) -> Result<Frame, FrameError> {
     let value_field = &data[2..10];
     let value_str = value_field.trim_start_matches(' ');
     if value_str.is_empty() || value_str.starts_with(['+', '-']) || value_str.contains(' ') {
-        return Err(FrameError::new(format!("{value_field:?} is not a right-aligned number")));
+        return Err(FrameError::new(format!(
+            "{value_field:?} is not a right-aligned number"
+        )));
     }
     let (value, decimals) = parse_decimal(value_str)?;
     let unit_field = &data[11..14];
     let unit = unit_field.trim_end_matches(' ');
-    if !unit.bytes().all(|b| b.is_ascii_alphabetic() || b == b'/' || b == b'%') || unit_field.starts_with(' ') && !unit.is_empty() {
-        return Err(FrameError::new(format!("{unit_field:?} is not a unit field")));
+    if !unit
+        .bytes()
+        .all(|b| b.is_ascii_alphabetic() || b == b'/' || b == b'%')
+        || unit_field.starts_with(' ') && !unit.is_empty()
+    {
+        return Err(FrameError::new(format!(
+            "{unit_field:?} is not a unit field"
+        )));
     }
     let value = if negative { -value } else { value };
-    Ok(Frame::Weight { echo: None, weight: WeightFrame { value, unit: unit.to_string(), stable: !unit.is_empty(), decimals } })
+    Ok(Frame::Weight {
+        echo: None,
+        weight: WeightFrame {
+            value,
+            unit: unit.to_string(),
+            stable: !unit.is_empty(),
+            decimals,
+        },
+    })
 }
 
 fn special(t: &str) -> Option<Frame> {
@@ -83,11 +111,16 @@ fn special(t: &str) -> Option<Frame> {
     if let Some(code) = t.strip_prefix("Err ") {
         let code = code.trim();
         if !code.is_empty() && code.len() <= 4 && code.bytes().all(|b| b.is_ascii_digit()) {
-            return Some(Frame::ErrorReply { code: format!("Err {code}"), meaning: err_meaning(code).into() });
+            return Some(Frame::ErrorReply {
+                code: format!("Err {code}"),
+                meaning: err_meaning(code).into(),
+            });
         }
     }
     if t == "Stat" || t.starts_with("Stat ") || t == "Cal. Ext." || t.starts_with("Cal.") {
-        return Some(Frame::Status { text: t.to_string() });
+        return Some(Frame::Status {
+            text: t.to_string(),
+        });
     }
     None
 }
@@ -104,7 +137,11 @@ fn err_meaning(code: &str) -> &'static str {
 /// A 16-character line (`id` = None) or a 22-character line with a 6-character identification.
 /// `unit` empty gives the blank-unit (unstable) form.
 pub fn format_weight(value: f64, decimals: u8, unit: &str, id: Option<&str>) -> String {
-    let sign = if value < 0.0 && fmt_decimal(value, decimals).starts_with('-') { '-' } else { '+' };
+    let sign = if value < 0.0 && fmt_decimal(value, decimals).starts_with('-') {
+        '-'
+    } else {
+        '+'
+    };
     let digits = fmt_decimal(value.abs(), decimals);
     let id = id.map(|i| format!("{i:<ID_LEN$}")).unwrap_or_default();
     format!("{id}{sign} {digits:>8} {unit:<3}\r\n")

@@ -8,7 +8,7 @@ mod pan;
 mod respond;
 pub mod script;
 
-use std::io::{ErrorKind, Read, Write};
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -227,7 +227,8 @@ impl SimHandle {
             Fault::Silent(d) => s.silent_until = Some(now + d),
             Fault::Disconnect(d) => s.disconnect = Some(d),
             Fault::PowerUp => {
-                if let Some(l) = respond::power_up_line(s.config.protocol, &s.config.serial.clone()) {
+                if let Some(l) = respond::power_up_line(s.config.protocol, &s.config.serial.clone())
+                {
                     s.outbox.extend_from_slice(l.as_bytes());
                 }
             }
@@ -309,7 +310,10 @@ impl SimulatedBalance {
             commands: Vec::new(),
             connections: 1,
         };
-        let handle = SimHandle { state: Arc::new(Mutex::new(state)), link: link.clone() };
+        let handle = SimHandle {
+            state: Arc::new(Mutex::new(state)),
+            link: link.clone(),
+        };
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
             let handle = handle.clone();
@@ -318,7 +322,12 @@ impl SimulatedBalance {
                 .name("balance-sim".into())
                 .spawn(move || run(handle, stop, master, slave))?
         };
-        Ok(SimulatedBalance { handle, stop, thread: Some(thread), owns_link })
+        Ok(SimulatedBalance {
+            handle,
+            stop,
+            thread: Some(thread),
+            owns_link,
+        })
     }
 
     pub fn handle(&self) -> SimHandle {
@@ -347,7 +356,7 @@ impl Drop for SimulatedBalance {
 fn point_link(link: &Path, slave: &TTYPort) -> std::io::Result<()> {
     let target = slave
         .name()
-        .ok_or_else(|| std::io::Error::new(ErrorKind::Other, "the pseudo-terminal has no name"))?;
+        .ok_or_else(|| std::io::Error::other("the pseudo-terminal has no name"))?;
     let tmp = link.with_extension("new");
     let _ = std::fs::remove_file(&tmp);
     std::os::unix::fs::symlink(&target, &tmp)?;
@@ -441,7 +450,8 @@ fn run(handle: SimHandle, stop: Arc<AtomicBool>, mut master: TTYPort, mut slave:
 fn shown(st: &mut State, now: Instant) -> (Shown, bool) {
     let d = st.pan.display(now);
     let overload = active(&mut st.overload_until, now) || d.gross_g > st.config.capacity_g;
-    let underload = !overload && (active(&mut st.underload_until, now) || d.gross_g < -0.05 * st.config.capacity_g);
+    let underload = !overload
+        && (active(&mut st.underload_until, now) || d.gross_g < -0.05 * st.config.capacity_g);
     let factor = unit_factor(&st.unit);
     let s = Shown {
         value: d.net_g * factor,
@@ -469,7 +479,10 @@ pub fn unit_factor(unit: &str) -> f64 {
 }
 
 fn style(st: &State) -> Style {
-    Style { sbi_id: st.config.sbi_id, sbi_blank_unit: st.config.sbi_blank_unit }
+    Style {
+        sbi_id: st.config.sbi_id,
+        sbi_blank_unit: st.config.sbi_blank_unit,
+    }
 }
 
 fn reading_line(st: &mut State, now: Instant, echo: &str) -> String {
@@ -488,8 +501,10 @@ fn answer(st: &mut State, cmd: &str, now: Instant, out: &mut Vec<u8>) {
     if active(&mut st.silent_until, now) {
         return;
     }
-    let silent_cmd = matches!(act, Action::Tare | Action::TareNow | Action::Zero | Action::ZeroNow | Action::StopStream)
-        && protocol != ProtocolKind::MtSics;
+    let silent_cmd = matches!(
+        act,
+        Action::Tare | Action::TareNow | Action::Zero | Action::ZeroNow | Action::StopStream
+    ) && protocol != ProtocolKind::MtSics;
     if !silent_cmd || act == Action::Unknown {
         if let Some(g) = st.garbage_next.take() {
             out.extend_from_slice(&g);
@@ -507,7 +522,9 @@ fn answer(st: &mut State, cmd: &str, now: Instant, out: &mut Vec<u8>) {
         Action::ReadStable => return defer(st, act, "S", now, out),
         Action::Tare if protocol == ProtocolKind::MtSics => return defer(st, act, "T", now, out),
         Action::Zero if protocol == ProtocolKind::MtSics => return defer(st, act, "Z", now, out),
-        Action::Tare | Action::TareNow | Action::Zero | Action::ZeroNow => return execute(st, act, now, out),
+        Action::Tare | Action::TareNow | Action::Zero | Action::ZeroNow => {
+            return execute(st, act, now, out)
+        }
         Action::Model => respond::identity_line(protocol, false, &model, &serial),
         Action::Serial => respond::identity_line(protocol, true, &model, &serial),
         Action::Reset => {
@@ -528,7 +545,11 @@ fn answer(st: &mut State, cmd: &str, now: Instant, out: &mut Vec<u8>) {
 }
 
 fn defer(st: &mut State, action: Action, echo: &'static str, now: Instant, out: &mut Vec<u8>) {
-    st.pending = Some(Pending { action, echo, deadline: now + st.config.stable_wait });
+    st.pending = Some(Pending {
+        action,
+        echo,
+        deadline: now + st.config.stable_wait,
+    });
     pending_step(st, now, out);
 }
 
@@ -543,7 +564,9 @@ fn pending_step(st: &mut State, now: Instant, out: &mut Vec<u8>) {
     }
     if stable {
         match p.action {
-            Action::ReadStable => out.extend_from_slice(respond::weight_line(st.config.protocol, p.echo, &s, &style(st)).as_bytes()),
+            Action::ReadStable => out.extend_from_slice(
+                respond::weight_line(st.config.protocol, p.echo, &s, &style(st)).as_bytes(),
+            ),
             a => execute(st, a, now, out),
         }
     } else if now >= p.deadline {
@@ -563,7 +586,13 @@ fn execute(st: &mut State, action: Action, now: Instant, out: &mut Vec<u8>) {
             if mt {
                 let echo = if action == Action::Tare { "T" } else { "TI" };
                 let unit = st.unit.clone();
-                let l = crate::protocol::mt_sics::format_weight(echo, tare * unit_factor(&unit), st.config.decimals(), &unit, true);
+                let l = crate::protocol::mt_sics::format_weight(
+                    echo,
+                    tare * unit_factor(&unit),
+                    st.config.decimals(),
+                    &unit,
+                    true,
+                );
                 out.extend_from_slice(l.as_bytes());
             }
         }
@@ -571,7 +600,9 @@ fn execute(st: &mut State, action: Action, now: Instant, out: &mut Vec<u8>) {
             st.pan.zero(now);
             if mt {
                 let echo = if action == Action::Zero { "Z" } else { "ZI" };
-                out.extend_from_slice(crate::protocol::mt_sics::format_status(echo, 'A').as_bytes());
+                out.extend_from_slice(
+                    crate::protocol::mt_sics::format_status(echo, 'A').as_bytes(),
+                );
             }
         }
         _ => {}

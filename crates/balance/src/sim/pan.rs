@@ -93,7 +93,12 @@ impl Pan {
         if duration.is_zero() {
             self.load_g += grams;
         } else {
-            self.pours.push(Pour { start: now, duration, grams, delivered_g: 0.0 });
+            self.pours.push(Pour {
+                start: now,
+                duration,
+                grams,
+                delivered_g: 0.0,
+            });
         }
     }
 
@@ -103,10 +108,14 @@ impl Pan {
 
     /// Advance the mechanics to `now`.
     pub fn update(&mut self, now: Instant) {
-        let dt = now.saturating_duration_since(self.last_update).as_secs_f64();
+        let dt = now
+            .saturating_duration_since(self.last_update)
+            .as_secs_f64();
         self.last_update = now;
         for p in &mut self.pours {
-            let frac = (now.saturating_duration_since(p.start).as_secs_f64() / p.duration.as_secs_f64()).min(1.0);
+            let frac = (now.saturating_duration_since(p.start).as_secs_f64()
+                / p.duration.as_secs_f64())
+            .min(1.0);
             let d = p.grams * frac;
             self.load_g += d - p.delivered_g;
             p.delivered_g = d;
@@ -142,7 +151,11 @@ impl Pan {
         }
         let gross = self.gross_exact() + noise;
         let round = |v: f64| (v / self.resolution_g).round() * self.resolution_g;
-        Display { net_g: round(gross - self.tare_g), gross_g: round(gross), stable }
+        Display {
+            net_g: round(gross - self.tare_g),
+            gross_g: round(gross),
+            stable,
+        }
     }
 
     /// Tare: the current gross becomes the tare. Returns the tare value, grams.

@@ -39,7 +39,9 @@ impl CommandSplitter {
                 }
             } else if b == b'\r' || b == b'\n' {
                 if !self.buf.is_empty() {
-                    out.push(SimCommand(String::from_utf8_lossy(&self.buf).trim().to_string()));
+                    out.push(SimCommand(
+                        String::from_utf8_lossy(&self.buf).trim().to_string(),
+                    ));
                     self.buf.clear();
                 }
             } else if self.buf.len() < 64 {
@@ -153,7 +155,11 @@ pub fn weight_line(protocol: ProtocolKind, echo: &str, s: &Shown, style: &Style)
             } else if s.underload {
                 sbi::format_special("Low", id)
             } else {
-                let unit = if !s.stable && style.sbi_blank_unit { "" } else { s.unit.as_str() };
+                let unit = if !s.stable && style.sbi_blank_unit {
+                    ""
+                } else {
+                    s.unit.as_str()
+                };
                 sbi::format_weight(s.value, s.decimals, unit, id)
             }
         }

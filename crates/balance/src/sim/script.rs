@@ -57,7 +57,9 @@ pub fn parse_duration(s: &str) -> Result<Duration, String> {
     } else {
         return Err(format!("{s:?} is not a duration: write 500ms or 2s"));
     };
-    let v: f64 = num.parse().map_err(|_| format!("{s:?} is not a duration: write 500ms or 2s"))?;
+    let v: f64 = num
+        .parse()
+        .map_err(|_| format!("{s:?} is not a duration: write 500ms or 2s"))?;
     if !v.is_finite() || v < 0.0 || v * scale > 86_400.0 {
         return Err(format!("{s:?}: durations run from 0 to one day"));
     }
@@ -66,7 +68,9 @@ pub fn parse_duration(s: &str) -> Result<Duration, String> {
 
 fn parse_grams(s: &str) -> Result<f64, String> {
     let n = s.strip_suffix('g').unwrap_or(s);
-    let v: f64 = n.parse().map_err(|_| format!("{s:?} is not a mass in grams"))?;
+    let v: f64 = n
+        .parse()
+        .map_err(|_| format!("{s:?} is not a mass in grams"))?;
     if !v.is_finite() || v.abs() > 1e6 {
         return Err(format!("{s:?}: masses must be finite and below a tonne"));
     }
@@ -74,7 +78,10 @@ fn parse_grams(s: &str) -> Result<f64, String> {
 }
 
 fn parse_number(s: &str) -> Result<f64, String> {
-    s.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("{s:?} is not a number"))
+    s.parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| format!("{s:?} is not a number"))
 }
 
 pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, ScriptError> {
@@ -86,9 +93,15 @@ pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, ScriptError> {
         if line.is_empty() {
             continue;
         }
-        let (word, rest) = line.split_once(char::is_whitespace).map(|(w, r)| (w, r.trim())).unwrap_or((line, ""));
+        let (word, rest) = line
+            .split_once(char::is_whitespace)
+            .map(|(w, r)| (w, r.trim()))
+            .unwrap_or((line, ""));
         let args: Vec<&str> = rest.split_whitespace().collect();
-        let err = |m: String| ScriptError { line: i + 1, message: m };
+        let err = |m: String| ScriptError {
+            line: i + 1,
+            message: m,
+        };
         let one = |what: &str| -> Result<&str, ScriptError> {
             match args.as_slice() {
                 [a] => Ok(*a),
@@ -101,18 +114,35 @@ pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, ScriptError> {
             "remove" => ScriptStep::Add(-parse_grams(one("mass")?).map_err(err)?),
             "set" => ScriptStep::SetLoad(parse_grams(one("mass")?).map_err(err)?),
             "pour" => match args.as_slice() {
-                [m, d] => ScriptStep::Pour(parse_grams(m).map_err(err)?, parse_duration(d).map_err(err)?),
-                _ => return Err(err("`pour` takes a mass and a duration: pour 12.5g 3s".into())),
+                [m, d] => ScriptStep::Pour(
+                    parse_grams(m).map_err(err)?,
+                    parse_duration(d).map_err(err)?,
+                ),
+                _ => {
+                    return Err(err(
+                        "`pour` takes a mass and a duration: pour 12.5g 3s".into()
+                    ))
+                }
             },
             "tare" => ScriptStep::Tare,
             "zero" => ScriptStep::Zero,
             "drift" => ScriptStep::Drift(parse_number(one("rate in g/s")?).map_err(err)?),
             "noise" => ScriptStep::Noise(parse_number(one("number of digits")?).map_err(err)?),
-            "unstable" => ScriptStep::Fault(Fault::Unstable(parse_duration(one("duration")?).map_err(err)?)),
-            "overload" => ScriptStep::Fault(Fault::Overload(parse_duration(one("duration")?).map_err(err)?)),
-            "underload" => ScriptStep::Fault(Fault::Underload(parse_duration(one("duration")?).map_err(err)?)),
-            "silent" => ScriptStep::Fault(Fault::Silent(parse_duration(one("duration")?).map_err(err)?)),
-            "disconnect" => ScriptStep::Fault(Fault::Disconnect(parse_duration(one("duration")?).map_err(err)?)),
+            "unstable" => ScriptStep::Fault(Fault::Unstable(
+                parse_duration(one("duration")?).map_err(err)?,
+            )),
+            "overload" => ScriptStep::Fault(Fault::Overload(
+                parse_duration(one("duration")?).map_err(err)?,
+            )),
+            "underload" => ScriptStep::Fault(Fault::Underload(
+                parse_duration(one("duration")?).map_err(err)?,
+            )),
+            "silent" => ScriptStep::Fault(Fault::Silent(
+                parse_duration(one("duration")?).map_err(err)?,
+            )),
+            "disconnect" => ScriptStep::Fault(Fault::Disconnect(
+                parse_duration(one("duration")?).map_err(err)?,
+            )),
             "unit" => {
                 let u = one("unit")?;
                 if !u.bytes().all(|b| b.is_ascii_alphabetic()) || u.len() > 3 {
@@ -136,7 +166,11 @@ pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, ScriptError> {
                 "off" => ScriptStep::Fault(Fault::Stream(false)),
                 o => return Err(err(format!("`stream` takes on or off, not {o:?}"))),
             },
-            other => return Err(err(format!("unknown step {other:?} (see the script format in the README)"))),
+            other => {
+                return Err(err(format!(
+                    "unknown step {other:?} (see the script format in the README)"
+                )))
+            }
         };
         steps.push(step);
     }

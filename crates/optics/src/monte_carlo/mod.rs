@@ -61,7 +61,14 @@ pub struct Slab {
 impl Slab {
     /// A slab of silicone (n = 1.41) in air.
     pub fn new(albedo: f64, sigma_t_per_mm: f64, thickness_mm: f64) -> Self {
-        Self { albedo, sigma_t_per_mm, thickness_mm, n_above: 1.0, n_slab: DEFAULT_N_SLAB, n_below: 1.0 }
+        Self {
+            albedo,
+            sigma_t_per_mm,
+            thickness_mm,
+            n_above: 1.0,
+            n_slab: DEFAULT_N_SLAB,
+            n_below: 1.0,
+        }
     }
 
     /// The same slab with another index of refraction.
@@ -77,7 +84,13 @@ impl Slab {
 
     /// Check every parameter, naming the first bad one.
     pub fn validate(&self) -> Result<(), OpticsError> {
-        check_range("albedo", self.albedo, 0.0, 1.0, "the reduced albedo must be a number in [0, 1]")?;
+        check_range(
+            "albedo",
+            self.albedo,
+            0.0,
+            1.0,
+            "the reduced albedo must be a number in [0, 1]",
+        )?;
         if !(self.sigma_t_per_mm.is_finite() && self.sigma_t_per_mm > 0.0) {
             return Err(OpticsError::InvalidParameter {
                 name: "sigma_t_per_mm",
@@ -92,7 +105,11 @@ impl Slab {
                 expected: "the thickness must be >= 0 mm, or infinite for a semi-infinite slab",
             });
         }
-        for (name, n) in [("n_above", self.n_above), ("n_slab", self.n_slab), ("n_below", self.n_below)] {
+        for (name, n) in [
+            ("n_above", self.n_above),
+            ("n_slab", self.n_slab),
+            ("n_below", self.n_below),
+        ] {
             if !(n.is_finite() && n > 0.0) {
                 return Err(OpticsError::InvalidParameter {
                     name,
@@ -102,7 +119,7 @@ impl Slab {
             }
         }
         let tau = self.optical_thickness();
-        if self.albedo >= 1.0 && !(tau <= MAX_LOSSLESS_OPTICAL_THICKNESS) {
+        if self.albedo >= 1.0 && tau > MAX_LOSSLESS_OPTICAL_THICKNESS {
             return Err(OpticsError::Other(format!(
                 "albedo 1 with optical thickness {tau}: without absorption a packet's path in so thick a slab \
                  has no useful bound (semi-infinite: no finite mean); use albedo <= 0.99999 or an optical \
@@ -113,8 +130,9 @@ impl Slab {
     }
 }
 
-/// Thickest slab (optical thickness) simulated without absorption.
-pub const MAX_LOSSLESS_OPTICAL_THICKNESS: f64 = 1000.0;
+/// Thickest slab (optical thickness) simulated without absorption: a packet's path grows like
+/// the square of the optical thickness (about 1e4 interactions at 100).
+pub const MAX_LOSSLESS_OPTICAL_THICKNESS: f64 = 100.0;
 
 /// Where the light comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -126,7 +144,8 @@ pub enum Source {
     Device45,
 }
 
-/// Radial bins of R_d(r): `[i dr, (i + 1) dr)` for i < r_max / dr.
+/// Radial bins of R_d(r): `[i dr, (i + 1) dr)` for i < r_max / dr, r measured on the top face
+/// from the point where the beam enters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ProfileGrid {
     pub dr_mm: f64,
@@ -148,7 +167,12 @@ pub struct Settings {
 
 impl Settings {
     pub fn new(photons: u64, seed: u64) -> Self {
-        Self { photons, seed, profile: None, cone_half_angle_deg: None }
+        Self {
+            photons,
+            seed,
+            profile: None,
+            cone_half_angle_deg: None,
+        }
     }
 }
 
@@ -192,7 +216,11 @@ impl RadialProfile {
     /// Integral of the profile over the plane within r_max (sum of 2 pi r dr R(r), exact per
     /// annulus): the diffuse reflectance that escaped within r_max.
     pub fn integral(&self) -> f64 {
-        self.r_mm.iter().zip(&self.value_per_mm2).map(|(r, v)| 2.0 * std::f64::consts::PI * r * self.dr_mm * v).sum()
+        self.r_mm
+            .iter()
+            .zip(&self.value_per_mm2)
+            .map(|(r, v)| 2.0 * std::f64::consts::PI * r * self.dr_mm * v)
+            .sum()
     }
 }
 
@@ -260,7 +288,8 @@ impl Simulation {
                     return Err(OpticsError::InvalidParameter {
                         name: "r_max_mm",
                         value: g.r_max_mm,
-                        expected: "the profile's largest radius must be finite and at least one bin width",
+                        expected:
+                            "the profile's largest radius must be finite and at least one bin width",
                     });
                 }
                 let bins = (g.r_max_mm / g.dr_mm).round();
@@ -276,10 +305,18 @@ impl Simulation {
         let cone_min_cos_in = match (source, cone_half_angle_deg) {
             (_, None) => None,
             (Source::NormalPencil, Some(_)) => {
-                return Err(OpticsError::Other("the camera cone is defined for the device source only".into()))
+                return Err(OpticsError::Other(
+                    "the camera cone is defined for the device source only".into(),
+                ))
             }
             (Source::Device45, Some(deg)) => {
-                check_range("cone_half_angle_deg", deg, 1e-3, 89.0, "a half-angle in degrees, in (0, 89]")?;
+                check_range(
+                    "cone_half_angle_deg",
+                    deg,
+                    1e-3,
+                    89.0,
+                    "a half-angle in degrees, in (0, 89]",
+                )?;
                 // Escaping at theta_out <= theta_c in air means sin(theta_in) <= sin(theta_c) n_above / n_slab.
                 let sin_in = deg.to_radians().sin() * slab.n_above / slab.n_slab;
                 Some((1.0 - sin_in * sin_in).max(0.0).sqrt())
@@ -304,7 +341,14 @@ impl Simulation {
             bin_mfp,
             bins,
         };
-        Ok(Self { slab, source, specular, profile, cone_half_angle_deg, kernel })
+        Ok(Self {
+            slab,
+            source,
+            specular,
+            profile,
+            cone_half_angle_deg,
+            kernel,
+        })
     }
 
     pub fn slab(&self) -> &Slab {
@@ -319,7 +363,9 @@ impl Simulation {
     /// Run `photons` split into fixed batches, in parallel (rayon), combined in order.
     pub fn run(&self, photons: u64, seed: u64) -> Result<McResult, OpticsError> {
         if photons == 0 {
-            return Err(OpticsError::Other("photons = 0: simulate at least one photon packet".into()));
+            return Err(OpticsError::Other(
+                "photons = 0: simulate at least one photon packet".into(),
+            ));
         }
         let batches = photons.min(DEFAULT_BATCHES);
         let tallies: Vec<BatchTally> = (0..batches)
@@ -358,10 +404,22 @@ impl Simulation {
                     // Radiance = power / (d(omega) cos): the cone's projected solid angle is pi sin^2.
                     let projected = std::f64::consts::PI * deg.to_radians().sin().powi(2);
                     let b = est(&|t| t.cone);
-                    let brdf = Estimate { value: b.value / projected, std_error: b.std_error / projected };
-                    BinnedDevice { half_angle_deg: deg, brdf_per_sr: brdf, reflectance: to_rho(brdf) }
+                    let brdf = Estimate {
+                        value: b.value / projected,
+                        std_error: b.std_error / projected,
+                    };
+                    BinnedDevice {
+                        half_angle_deg: deg,
+                        brdf_per_sr: brdf,
+                        reflectance: to_rho(brdf),
+                    }
                 });
-                Some(DeviceResult { brdf_per_sr: brdf, reflectance: to_rho(brdf), fresnel_transmission_product: product, binned })
+                Some(DeviceResult {
+                    brdf_per_sr: brdf,
+                    reflectance: to_rho(brdf),
+                    fresnel_transmission_product: product,
+                    binned,
+                })
             }
         };
         let profile = self.profile.map(|g| {
@@ -376,7 +434,12 @@ impl Simulation {
                 value.push(e.value / area_mm2);
                 se.push(e.std_error / area_mm2);
             }
-            RadialProfile { r_mm, value_per_mm2: value, std_error_per_mm2: se, dr_mm: g.dr_mm }
+            RadialProfile {
+                r_mm,
+                value_per_mm2: value,
+                std_error_per_mm2: se,
+                dr_mm: g.dr_mm,
+            }
         });
         McResult {
             source: self.source,
@@ -395,7 +458,15 @@ impl Simulation {
 /// Validate, simulate in parallel, summarise.
 pub fn simulate(slab: &Slab, source: Source, settings: &Settings) -> Result<McResult, OpticsError> {
     if settings.photons == 0 {
-        return Err(OpticsError::Other("photons = 0: simulate at least one photon packet".into()));
+        return Err(OpticsError::Other(
+            "photons = 0: simulate at least one photon packet".into(),
+        ));
     }
-    Simulation::new(*slab, source, settings.profile, settings.cone_half_angle_deg)?.run(settings.photons, settings.seed)
+    Simulation::new(
+        *slab,
+        source,
+        settings.profile,
+        settings.cone_half_angle_deg,
+    )?
+    .run(settings.photons, settings.seed)
 }

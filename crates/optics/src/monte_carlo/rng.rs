@@ -39,7 +39,11 @@ pub(crate) struct PhotonRng {
 impl PhotonRng {
     #[inline]
     pub(crate) fn new(key: u64) -> Self {
-        Self { inner: Xoshiro256PlusPlus::seed_from_u64(key), key, roulette_draws: 0 }
+        Self {
+            inner: Xoshiro256PlusPlus::seed_from_u64(key),
+            key,
+            roulette_draws: 0,
+        }
     }
 
     /// Uniform in [0, 1).
@@ -58,7 +62,9 @@ impl PhotonRng {
     #[inline]
     pub(crate) fn roulette(&mut self) -> f64 {
         self.roulette_draws += 1;
-        unit_f64(mix64(self.key ^ mix64(self.roulette_draws.wrapping_mul(0xd1b5_4a32_d192_ed03))))
+        unit_f64(mix64(
+            self.key ^ mix64(self.roulette_draws.wrapping_mul(0xd1b5_4a32_d192_ed03)),
+        ))
     }
 }
 

@@ -24,7 +24,10 @@ pub struct BatchTally {
 
 impl BatchTally {
     pub(crate) fn with_bins(bins: usize) -> Self {
-        Self { profile: vec![0.0; bins], ..Self::default() }
+        Self {
+            profile: vec![0.0; bins],
+            ..Self::default()
+        }
     }
 }
 
@@ -34,8 +37,11 @@ impl BatchTally {
 /// estimated by sum_b n_b (m_b - m)^2 / ((B - 1) N); for equal batches this is the textbook
 /// s^2 / B of the batch means.
 pub(crate) fn mean_and_se(batches: impl Iterator<Item = (u64, f64)> + Clone) -> (f64, f64) {
-    let (n_total, sum_total, count) =
-        batches.clone().fold((0u64, 0.0f64, 0usize), |(n, s, c), (nb, sb)| (n + nb, s + sb, c + 1));
+    let (n_total, sum_total, count) = batches
+        .clone()
+        .fold((0u64, 0.0f64, 0usize), |(n, s, c), (nb, sb)| {
+            (n + nb, s + sb, c + 1)
+        });
     if n_total == 0 {
         return (0.0, 0.0);
     }

@@ -20,14 +20,18 @@ const ROULETTE_SURVIVAL: f64 = 0.1;
 /// straight up (mu = -1), reached directly (attenuation e^-z) or after reflections at normal
 /// incidence from the bottom (R_b) and top (R_t) faces, a geometric series:
 ///
-///     P(z) = [e^-z + R_b e^-(2 tau - z)] / (1 - R_t R_b e^-2tau)         (semi-infinite: e^-z)
+/// ```text
+/// P(z) = [e^-z + R_b e^-(2 tau - z)] / (1 - R_t R_b e^-2tau)         (semi-infinite: e^-z)
+/// ```
 ///
 /// Crossing the top face it keeps the fraction T_t = 1 - R_t, and the solid angle widens by the
 /// refraction Jacobian d(omega_out) = (n_slab/n_above)^2 cos(theta_in)/cos(theta_out) d(omega_in),
 /// = n^2 at normal exit, so the power per sr outside falls by 1/n^2. The estimate of the radiant
 /// intensity leaving at 0 degrees, per incident power, is therefore
 ///
-///     I(0) = sum over interactions of  w * P(z) * T_t / (4 pi n^2),
+/// ```text
+/// I(0) = sum over interactions of  w * P(z) * T_t / (4 pi n^2),
+/// ```
 ///
 /// and for a beam of power 1 spread over the plane this is the BRDF f_r(45 -> 0) times cos(0):
 /// the exitance over the whole plane into d(omega) at 0 degrees is L dA d(omega), and L / E
@@ -42,11 +46,24 @@ pub(crate) struct NextEvent {
 impl NextEvent {
     pub(crate) fn new(tau: f64, n_above: f64, n_slab: f64, n_below: f64) -> Self {
         let r_top = fresnel::reflectance(n_slab, n_above, 1.0);
-        let r_bottom = if tau.is_finite() { fresnel::reflectance(n_slab, n_below, 1.0) } else { 0.0 };
-        let round_trip = if tau.is_finite() { r_top * r_bottom * (-2.0 * tau).exp() } else { 0.0 };
+        let r_bottom = if tau.is_finite() {
+            fresnel::reflectance(n_slab, n_below, 1.0)
+        } else {
+            0.0
+        };
+        let round_trip = if tau.is_finite() {
+            r_top * r_bottom * (-2.0 * tau).exp()
+        } else {
+            0.0
+        };
         let n_rel = n_slab / n_above;
-        let scale = (1.0 - r_top) / (4.0 * std::f64::consts::PI * n_rel * n_rel) / (1.0 - round_trip);
-        Self { scale, r_bottom, tau }
+        let scale =
+            (1.0 - r_top) / (4.0 * std::f64::consts::PI * n_rel * n_rel) / (1.0 - round_trip);
+        Self {
+            scale,
+            r_bottom,
+            tau,
+        }
     }
 
     #[inline]

@@ -8,7 +8,9 @@
 
 use rayon::prelude::*;
 
-use super::{BuildInfo, Convention, Grid, ReflectanceTables, Table, TableOptics, FORMAT_NAME, FORMAT_VERSION};
+use super::{
+    BuildInfo, Convention, Grid, ReflectanceTables, Table, TableOptics, FORMAT_NAME, FORMAT_VERSION,
+};
 use crate::error::OpticsError;
 use crate::monte_carlo::{mix64, Estimate, Simulation, Slab, Source, SIMULATOR_VERSION};
 
@@ -55,7 +57,13 @@ impl Default for BuildSpec {
 
 impl BuildSpec {
     pub fn grid(&self) -> Result<Grid, OpticsError> {
-        Grid::new(self.n_albedo, self.albedo_max, self.n_tau, self.tau_min, self.tau_max_finite)
+        Grid::new(
+            self.n_albedo,
+            self.albedo_max,
+            self.n_tau,
+            self.tau_min,
+            self.tau_max_finite,
+        )
     }
 
     fn slab(&self, albedo: f64, tau: Option<f64>) -> Slab {
@@ -98,7 +106,12 @@ struct Cell {
     photons: u64,
 }
 
-fn simulate_cell(spec: &BuildSpec, c: Convention, slab: Slab, seed: u64) -> Result<Cell, OpticsError> {
+fn simulate_cell(
+    spec: &BuildSpec,
+    c: Convention,
+    slab: Slab,
+    seed: u64,
+) -> Result<Cell, OpticsError> {
     let sim = Simulation::new(slab, source_of(c), None, None)?;
     let mut tallies = Vec::new();
     let mut target_batches = spec.min_batches.max(2);
@@ -111,7 +124,11 @@ fn simulate_cell(spec: &BuildSpec, c: Convention, slab: Slab, seed: u64) -> Resu
         let goal = (spec.target_relative_se * e.value).max(spec.absolute_se_floor);
         let have = tallies.len() as u64;
         if e.std_error <= goal || have >= spec.max_batches {
-            return Ok(Cell { value: e.value, std_error: e.std_error, photons: have * spec.batch_photons });
+            return Ok(Cell {
+                value: e.value,
+                std_error: e.std_error,
+                photons: have * spec.batch_photons,
+            });
         }
         // Predict the batches that reach the goal (error ~ 1/sqrt(n)), with a margin, and grow at
         // most fourfold per round since the error estimate itself is noisy.
@@ -130,17 +147,24 @@ pub fn build(
 ) -> Result<ReflectanceTables, OpticsError> {
     let grid = spec.grid()?;
     if spec.batch_photons == 0 || spec.min_batches == 0 || spec.max_batches < spec.min_batches {
-        return Err(OpticsError::Other("table build: batch_photons and min_batches must be > 0, max_batches >= min_batches".into()));
+        return Err(OpticsError::Other(
+            "table build: batch_photons and min_batches must be > 0, max_batches >= min_batches"
+                .into(),
+        ));
     }
     if !(spec.target_relative_se > 0.0 && spec.absolute_se_floor >= 0.0) {
-        return Err(OpticsError::Other("table build: the target standard error must be > 0".into()));
+        return Err(OpticsError::Other(
+            "table build: the target standard error must be > 0".into(),
+        ));
     }
     spec.slab(0.5, Some(1.0)).validate()?;
     let started = std::time::Instant::now();
     // Expensive cells (thick, high albedo) first, so the parallel tail is short.
     let mut cells: Vec<(Convention, usize, usize)> = Convention::ALL
         .iter()
-        .flat_map(|&c| (0..grid.n_albedo).flat_map(move |i| (0..grid.n_tau).map(move |j| (c, i, j))))
+        .flat_map(|&c| {
+            (0..grid.n_albedo).flat_map(move |i| (0..grid.n_tau).map(move |j| (c, i, j)))
+        })
         .collect();
     cells.sort_by_key(|&(_, i, j)| std::cmp::Reverse(i * grid.n_tau + j));
     let total = cells.len();
@@ -151,7 +175,10 @@ pub fn build(
         .map(|&(c, i, j)| {
             let slab = spec.slab(grid.albedo_at(i), grid.tau_at(j));
             let r = simulate_cell(spec, c, slab, column_seed(spec.seed, c, j));
-            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
+            progress(
+                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                total,
+            );
             r
         })
         .collect();
@@ -179,7 +206,11 @@ pub fn build(
         format_version: FORMAT_VERSION,
         simulator_version: SIMULATOR_VERSION,
         crate_version: env!("CARGO_PKG_VERSION").to_string(),
-        optics: TableOptics { n_above: spec.n_above, n_slab: spec.n_slab, n_below: spec.n_below },
+        optics: TableOptics {
+            n_above: spec.n_above,
+            n_slab: spec.n_slab,
+            n_below: spec.n_below,
+        },
         grid,
         build: BuildInfo {
             seed: spec.seed,
@@ -193,6 +224,7 @@ pub fn build(
             created,
         },
         tables,
+        scaled_cache: Default::default(),
     })
 }
 
@@ -228,7 +260,9 @@ pub fn check(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<CheckReport, OpticsError> {
     if samples == 0 {
-        return Err(OpticsError::Other("check at least one table entry (--samples >= 1)".into()));
+        return Err(OpticsError::Other(
+            "check at least one table entry (--samples >= 1)".into(),
+        ));
     }
     let g = &tables.grid;
     let o = tables.optics;
@@ -284,5 +318,9 @@ pub fn check(
         .max_by(|a, b| a.1.deviation_se.abs().total_cmp(&b.1.deviation_se.abs()))
         .map(|(k, _)| k);
     let max_abs_deviation_se = worst.map(|k| out[k].deviation_se.abs()).unwrap_or(0.0);
-    Ok(CheckReport { samples: out, max_abs_deviation_se, worst })
+    Ok(CheckReport {
+        samples: out,
+        max_abs_deviation_se,
+        worst,
+    })
 }

@@ -36,19 +36,40 @@ pub fn seed(store: &mut Store) {
     ] {
         store.add_material(&NewMaterial::new(name, kind)).unwrap();
     }
-    for (m, lot, exp) in [("white", "W1", None), ("red", "R1", None), ("red", "R-OLD", Some("2020-06-30")), ("partA", "A1", None), ("partB", "B1", None)] {
+    for (m, lot, exp) in [
+        ("white", "W1", None),
+        ("red", "R1", None),
+        ("red", "R-OLD", Some("2020-06-30")),
+        ("partA", "A1", None),
+        ("partB", "B1", None),
+    ] {
         store
-            .add_lot(&NewLot { material: m.into(), lot_number: lot.into(), received: date("2020-01-01"), expiry: exp.map(date) })
+            .add_lot(&NewLot {
+                material: m.into(),
+                lot_number: lot.into(),
+                received: date("2020-01-01"),
+                expiry: exp.map(date),
+            })
             .unwrap();
     }
     store
-        .record_weighing(&NewWeighing::simple(Source::lot("partA", "A1"), Target::new_or_existing("BASE", ContainerKind::BaseStock), 1000.0, "alice"))
+        .record_weighing(&NewWeighing::simple(
+            Source::lot("partA", "A1"),
+            Target::new_or_existing("BASE", ContainerKind::BaseStock),
+            1000.0,
+            "alice",
+        ))
         .unwrap();
 }
 
 /// Everything that a refused write must leave as it was.
 pub fn snapshot(store: &Store) -> (Vec<Container>, Vec<Weighing>, Vec<Lot>, Vec<Material>) {
-    (store.containers().unwrap(), store.weighings().unwrap(), store.lots().unwrap(), store.materials().unwrap())
+    (
+        store.containers().unwrap(),
+        store.weighings().unwrap(),
+        store.lots().unwrap(),
+        store.materials().unwrap(),
+    )
 }
 
 pub fn assert_check_ok(store: &Store) {

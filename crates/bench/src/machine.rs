@@ -1,0 +1,585 @@
+//! The workflow state machine: one addition at a time, tare, pour, confirm, record, next.
+//! It holds the current targets (recomputed after every confirmed addition), the live reading,
+//! and the confirmed masses; the runner feeds it [`Event`]s and carries out its [`Effect`]s.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use tintlab_dilution::{Plan, SourceKind};
+
+use crate::recompute::{retarget, Actuals};
+use crate::view::{Band, View};
+
+/// A key the technician (or a script) presses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Key {
+    /// The container is on the pan: tare the balance.
+    Tare,
+    /// Confirm the addition (only inside tolerance on a stable reading).
+    Confirm,
+    /// Confirm outside tolerance or unstable, knowingly; the record says so.
+    Override,
+    /// Accept the deviation when the recipe's ratios cannot be restored.
+    Accept,
+}
+
+/// What the machine consumes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// A reading of the net mass on the pan, g, and whether it is stable.
+    Reading {
+        grams: f64,
+        stable: bool,
+    },
+    /// The balance cannot give a reading (disconnected, not grams, overload, never stable...).
+    Fault(String),
+    Key(Key),
+    /// The runner committed the weighing the last [`Effect::Record`] asked for.
+    Committed,
+    /// The runner could not record it (the reason is shown; the addition stays open).
+    RecordFailed(String),
+}
+
+/// What the runner must do after an event.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Effect {
+    None,
+    /// Tare the balance now.
+    Tare,
+    /// Write this weighing in one transaction, then send [`Event::Committed`].
+    Record(Confirmed),
+}
+
+/// A confirmed addition.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Confirmed {
+    pub step_index: usize,
+    pub step_id: String,
+    pub input_index: usize,
+    /// The container filled (the step's label).
+    pub container_label: String,
+    /// The plan's `Input::from` and its kind.
+    pub from: String,
+    pub source: SourceKind,
+    pub target_g: f64,
+    pub actual_g: f64,
+    pub stable: bool,
+    /// Confirmed outside tolerance or unstable by an explicit override.
+    pub overridden: bool,
+    /// The last addition of its step.
+    pub completes_step: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "state", rename_all = "snake_case")]
+pub enum Phase {
+    /// Place the container and tare.
+    Tare,
+    /// Pour; the live reading is compared with the band.
+    Pour,
+    /// A balance fault; resumes at the paused phase on the next good reading.
+    Paused {
+        message: String,
+        resume_tared: bool,
+    },
+    /// Waiting for the runner to commit the confirmed weighing.
+    Recording,
+    /// The step's ratios cannot be restored: re-optimise the recipe with the poured amounts
+    /// fixed, or accept the deviation (`Key::Accept`).
+    Reoptimise {
+        step_id: String,
+        reason: String,
+    },
+    Done,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MachineError {
+    #[error("the plan has no steps")]
+    EmptyPlan,
+    #[error("recorded weighing {index} is for step {got}, but the plan is at step {expected}: the database does not follow this plan's order; check `tintlab bench status`")]
+    OutOfOrder {
+        index: usize,
+        got: String,
+        expected: String,
+    },
+    #[error("recorded weighing {index} for step {step} is not a finite positive mass ({grams} g)")]
+    BadMass {
+        index: usize,
+        step: String,
+        grams: f64,
+    },
+}
+
+/// The bench workflow over one plan.
+#[derive(Debug, Clone)]
+pub struct Machine {
+    plan: Plan,
+    tolerance_g: f64,
+    /// Current target of every input of every step, g.
+    targets: Vec<Vec<f64>>,
+    weighed: Vec<Vec<Option<f64>>>,
+    /// Pigment fractions of every step's result: actual once made, planned before.
+    fractions: Vec<BTreeMap<String, f64>>,
+    step: usize,
+    input: usize,
+    phase: Phase,
+    live: Option<(f64, bool)>,
+    pending: Option<Confirmed>,
+    last_confirmed: Option<Confirmed>,
+    notices: Vec<String>,
+}
+
+impl Machine {
+    pub fn new(plan: Plan) -> Result<Machine, MachineError> {
+        if plan.steps.is_empty() {
+            return Err(MachineError::EmptyPlan);
+        }
+        let targets = plan
+            .steps
+            .iter()
+            .map(|s| s.inputs.iter().map(|x| x.grams).collect())
+            .collect();
+        let weighed = plan
+            .steps
+            .iter()
+            .map(|s| vec![None; s.inputs.len()])
+            .collect();
+        let fractions = plan.steps.iter().map(|s| s.fractions.clone()).collect();
+        let tolerance_g = plan.rules.balance_accuracy_g;
+        let mut m = Machine {
+            plan,
+            tolerance_g,
+            targets,
+            weighed,
+            fractions,
+            step: 0,
+            input: 0,
+            phase: Phase::Tare,
+            live: None,
+            pending: None,
+            last_confirmed: None,
+            notices: Vec::new(),
+        };
+        m.skip_empty();
+        Ok(m)
+    }
+
+    /// A machine at the point where the recorded weighings (step id and actual grams, oldest
+    /// first) leave it, recomputing exactly as it did live.
+    pub fn resume(plan: Plan, recorded: &[(String, f64)]) -> Result<Machine, MachineError> {
+        let mut m = Machine::new(plan)?;
+        for (index, (step_id, grams)) in recorded.iter().enumerate() {
+            let expected = m.current_step_id().unwrap_or_default();
+            if *step_id != expected {
+                return Err(MachineError::OutOfOrder {
+                    index,
+                    got: step_id.clone(),
+                    expected,
+                });
+            }
+            if !(grams.is_finite() && *grams > 0.0) {
+                return Err(MachineError::BadMass {
+                    index,
+                    step: step_id.clone(),
+                    grams: *grams,
+                });
+            }
+            let c = m.confirmation(*grams, true, false);
+            m.pending = Some(c);
+            m.phase = Phase::Recording;
+            m.handle(Event::Committed);
+            if matches!(m.phase, Phase::Reoptimise { .. }) {
+                // It was accepted live, or the run stopped there: either way go on as accepted.
+                m.handle(Event::Key(Key::Accept));
+            }
+        }
+        Ok(m)
+    }
+
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    pub fn phase(&self) -> &Phase {
+        &self.phase
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.phase == Phase::Done
+    }
+
+    pub fn current_step_id(&self) -> Option<String> {
+        (!self.is_done()).then(|| self.plan.steps[self.step].id.clone())
+    }
+
+    /// (step index, input index) of the addition in progress.
+    pub fn position(&self) -> Option<(usize, usize)> {
+        (!self.is_done()).then_some((self.step, self.input))
+    }
+
+    /// The target of the current addition, g.
+    pub fn target_g(&self) -> Option<f64> {
+        (!self.is_done()).then(|| self.targets[self.step][self.input])
+    }
+
+    pub fn tolerance_g(&self) -> f64 {
+        self.tolerance_g
+    }
+
+    /// Actual pigment fractions of every step made so far (planned for the rest).
+    pub fn step_fractions(&self) -> &[BTreeMap<String, f64>] {
+        &self.fractions
+    }
+
+    /// Confirmed masses, per step and input.
+    pub fn weighed(&self) -> &[Vec<Option<f64>>] {
+        &self.weighed
+    }
+
+    pub fn last_confirmed(&self) -> Option<&Confirmed> {
+        self.last_confirmed.as_ref()
+    }
+
+    pub fn done_steps(&self) -> usize {
+        self.weighed
+            .iter()
+            .filter(|w| w.iter().all(Option::is_some))
+            .count()
+    }
+
+    fn band(&self) -> Option<Band> {
+        let (g, _) = self.live?;
+        Some(Band::of(g, self.target_g()?, self.tolerance_g))
+    }
+
+    fn confirmation(&self, actual_g: f64, stable: bool, overridden: bool) -> Confirmed {
+        let step = &self.plan.steps[self.step];
+        let input = &step.inputs[self.input];
+        Confirmed {
+            step_index: self.step,
+            step_id: step.id.clone(),
+            input_index: self.input,
+            container_label: step.label.clone(),
+            from: input.from.clone(),
+            source: input.source,
+            target_g: self.targets[self.step][self.input],
+            actual_g,
+            stable,
+            overridden,
+            completes_step: self.input + 1 == step.inputs.len(),
+        }
+    }
+
+    /// Feed one event; returns what the runner must do.
+    pub fn handle(&mut self, event: Event) -> Effect {
+        match (event, self.phase.clone()) {
+            (_, Phase::Done) => Effect::None,
+            (Event::Reading { grams, stable }, phase) => {
+                if !grams.is_finite() {
+                    return self.handle(Event::Fault(format!(
+                        "the balance gave a reading that is not a number ({grams})"
+                    )));
+                }
+                self.live = Some((grams, stable));
+                if let Phase::Paused { resume_tared, .. } = phase {
+                    self.notices.push("balance reading again: resumed".into());
+                    self.phase = if resume_tared {
+                        Phase::Pour
+                    } else {
+                        Phase::Tare
+                    };
+                }
+                Effect::None
+            }
+            (Event::Fault(message), Phase::Tare | Phase::Pour) => {
+                let resume_tared = self.phase == Phase::Pour;
+                self.live = None;
+                self.phase = Phase::Paused {
+                    message,
+                    resume_tared,
+                };
+                Effect::None
+            }
+            (Event::Fault(message), Phase::Paused { resume_tared, .. }) => {
+                self.phase = Phase::Paused {
+                    message,
+                    resume_tared,
+                };
+                Effect::None
+            }
+            (Event::Fault(_), _) => Effect::None,
+            (Event::Key(Key::Tare), Phase::Tare | Phase::Pour) => {
+                self.live = None;
+                self.phase = Phase::Pour;
+                Effect::Tare
+            }
+            (Event::Key(k @ (Key::Confirm | Key::Override)), Phase::Pour) => {
+                let Some((grams, stable)) = self.live else {
+                    self.notices
+                        .push("no reading yet: wait for the balance".into());
+                    return Effect::None;
+                };
+                let inside = self.band() == Some(Band::Inside);
+                if k == Key::Confirm && !(inside && stable) {
+                    self.notices.push(if inside {
+                        "not stable yet: wait for the reading to settle, or override".into()
+                    } else {
+                        format!(
+                            "{grams:.3} g is outside {:.3} +- {:.3} g: pour or remove, or override",
+                            self.target_g().unwrap_or(0.0),
+                            self.tolerance_g
+                        )
+                    });
+                    return Effect::None;
+                }
+                if !(grams > 0.0) {
+                    self.notices.push(format!(
+                        "{grams:.3} g cannot be recorded: nothing was added"
+                    ));
+                    return Effect::None;
+                }
+                let c = self.confirmation(grams, stable, !(inside && stable));
+                self.pending = Some(c.clone());
+                self.phase = Phase::Recording;
+                Effect::Record(c)
+            }
+            (Event::Committed, Phase::Recording) => {
+                let c = self
+                    .pending
+                    .take()
+                    .expect("a pending weighing while recording");
+                self.apply(c);
+                Effect::None
+            }
+            (Event::RecordFailed(reason), Phase::Recording) => {
+                self.pending = None;
+                self.notices.push(format!("not recorded: {reason}"));
+                self.phase = Phase::Pour;
+                Effect::None
+            }
+            (Event::Key(Key::Accept), Phase::Reoptimise { .. }) => {
+                self.notices
+                    .push("deviation accepted: continuing with the best restorable targets".into());
+                self.phase = Phase::Tare;
+                Effect::None
+            }
+            _ => Effect::None,
+        }
+    }
+
+    fn apply(&mut self, c: Confirmed) {
+        self.weighed[c.step_index][c.input_index] = Some(c.actual_g);
+        let off = (c.actual_g - c.target_g).abs() > self.tolerance_g;
+        if off {
+            self.notices.push(format!(
+                "{} {}: {:.3} g poured against {:.3} g ({:+.3} g)",
+                c.step_id,
+                c.from,
+                c.actual_g,
+                c.target_g,
+                c.actual_g - c.target_g
+            ));
+        }
+        self.last_confirmed = Some(c);
+        self.live = None;
+        if self.input + 1 < self.plan.steps[self.step].inputs.len() {
+            self.input += 1;
+            self.phase = Phase::Tare;
+            self.retarget_current(off);
+        } else {
+            self.finish_step();
+        }
+    }
+
+    fn finish_step(&mut self) {
+        let i = self.step;
+        let step = &self.plan.steps[i];
+        let mut pigment_g: BTreeMap<String, f64> = BTreeMap::new();
+        let mut total = 0.0;
+        for j in 0..step.inputs.len() {
+            let m = self.weighed[i][j].unwrap_or(0.0);
+            total += m;
+            for (p, c) in self.source_fractions(i, j) {
+                *pigment_g.entry(p).or_default() += m * c;
+            }
+        }
+        self.fractions[i] = pigment_g
+            .into_iter()
+            .map(|(p, g)| (p, if total > 0.0 { g / total } else { 0.0 }))
+            .collect();
+        self.step += 1;
+        self.input = 0;
+        self.skip_empty();
+        if self.step >= self.plan.steps.len() {
+            self.phase = Phase::Done;
+        } else {
+            self.phase = Phase::Tare;
+            self.retarget_current(false);
+        }
+    }
+
+    fn skip_empty(&mut self) {
+        while self.step < self.plan.steps.len() && self.plan.steps[self.step].inputs.is_empty() {
+            self.step += 1;
+        }
+        if self.step >= self.plan.steps.len() {
+            self.phase = Phase::Done;
+        }
+    }
+
+    fn source_fractions(&self, i: usize, j: usize) -> BTreeMap<String, f64> {
+        let input = &self.plan.steps[i].inputs[j];
+        match input.source {
+            SourceKind::Step => self
+                .plan
+                .steps
+                .iter()
+                .position(|s| s.id == input.from)
+                .map(|k| self.fractions[k].clone())
+                .unwrap_or_default(),
+            _ => self
+                .plan
+                .source_fractions(input)
+                .cloned()
+                .unwrap_or_default(),
+        }
+    }
+
+    /// Grams the source of input j of the current step can still give to it.
+    fn available(&self) -> Vec<Option<f64>> {
+        let i = self.step;
+        let step = &self.plan.steps[i];
+        step.inputs
+            .iter()
+            .enumerate()
+            .map(|(j, input)| {
+                if input.source != SourceKind::Step {
+                    return None;
+                }
+                let s = self.plan.steps.iter().position(|x| x.id == input.from)?;
+                let made: f64 = self.weighed[s].iter().flatten().sum();
+                let mut left = made;
+                for (k, st) in self.plan.steps.iter().enumerate() {
+                    for (l, x) in st.inputs.iter().enumerate() {
+                        if x.source != SourceKind::Step || x.from != input.from || (k, l) == (i, j)
+                        {
+                            continue;
+                        }
+                        left -= self.weighed[k][l].unwrap_or(if k >= i {
+                            self.targets[k][l]
+                        } else {
+                            0.0
+                        });
+                    }
+                }
+                Some(left.max(0.0))
+            })
+            .collect()
+    }
+
+    fn retarget_current(&mut self, after_off: bool) {
+        let i = self.step;
+        let before = self.targets[i].clone();
+        let avail = self.available();
+        let result = retarget(
+            &self.plan,
+            i,
+            &Actuals {
+                weighed_g: &self.weighed[i],
+                step_fractions: &self.fractions,
+                available_g: &avail,
+                sigma_g: self.tolerance_g,
+            },
+        );
+        let step_id = self.plan.steps[i].id.clone();
+        match result {
+            Ok(r) => {
+                self.targets[i] = r.targets_g;
+                let changed = before
+                    .iter()
+                    .zip(&self.targets[i])
+                    .skip(self.input)
+                    .any(|(a, b)| (a - b).abs() > self.tolerance_g);
+                if after_off || changed {
+                    let list: Vec<String> = self.plan.steps[i]
+                        .inputs
+                        .iter()
+                        .zip(&self.targets[i])
+                        .skip(self.input)
+                        .map(|(x, t)| format!("{} {t:.3} g", x.from))
+                        .collect();
+                    self.notices.push(format!(
+                        "{step_id} recomputed (scale {:.4}): {}",
+                        r.scale,
+                        list.join(", ")
+                    ));
+                }
+            }
+            Err(u) => {
+                self.targets[i] = u.fallback.targets_g.clone();
+                self.notices.push(format!(
+                    "{step_id}: ratios cannot be restored: {}",
+                    u.reason
+                ));
+                self.phase = Phase::Reoptimise {
+                    step_id,
+                    reason: u.reason,
+                };
+            }
+        }
+    }
+
+    /// The screen's snapshot.
+    pub fn view(&self) -> View {
+        let done = self.is_done();
+        let step = (!done).then(|| &self.plan.steps[self.step]);
+        let input = step.map(|s| &s.inputs[self.input]);
+        let band = self.band();
+        let stable = self.live.map(|l| l.1).unwrap_or(false);
+        let can_confirm = self.phase == Phase::Pour && band == Some(Band::Inside) && stable;
+        let instruction = match (&self.phase, step, input) {
+            (Phase::Done, _, _) => "plan complete".to_string(),
+            (Phase::Tare, Some(s), Some(x)) => {
+                if self.input == 0 {
+                    format!("place an empty container for {} on the pan and tare", s.label)
+                } else {
+                    format!("place {} on the pan and tare before adding {}", s.label, self.plan.source_name(x))
+                }
+            }
+            (Phase::Pour, Some(_), Some(x)) => format!(
+                "add {} to {:.3} g (+- {:.3} g)",
+                self.plan.source_name(x),
+                self.targets[self.step][self.input],
+                self.tolerance_g
+            ),
+            (Phase::Paused { message, .. }, _, _) => format!("paused: {message}; the step resumes when the balance reads again"),
+            (Phase::Recording, _, _) => "recording the weighing".to_string(),
+            (Phase::Reoptimise { reason, .. }, _, _) => format!(
+                "the recipe's ratios cannot be restored ({reason}): re-optimise the recipe with the poured amounts fixed, or accept the deviation"
+            ),
+            _ => String::new(),
+        };
+        View {
+            phase: self.phase.clone(),
+            done_steps: self.done_steps(),
+            total_steps: self.plan.steps.len(),
+            step_index: step.map(|_| self.step),
+            step_id: step.map(|s| s.id.clone()),
+            container_label: step.map(|s| s.label.clone()),
+            addition_index: step.map(|_| self.input),
+            additions_in_step: step.map(|s| s.inputs.len()),
+            source_name: input.map(|x| self.plan.source_name(x)),
+            target_g: self.target_g(),
+            tolerance_g: self.tolerance_g,
+            live_g: self.live.map(|l| l.0),
+            live_stable: stable,
+            band,
+            can_confirm,
+            instruction,
+            last_confirmed: self.last_confirmed.clone(),
+            notices: self.notices.iter().rev().take(8).rev().cloned().collect(),
+        }
+    }
+}

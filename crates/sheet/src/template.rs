@@ -1,0 +1,219 @@
+//! The layouts a lab edits without rebuilding: `templates/protocol.toml` (lab name, logo mark,
+//! header fields, the columns of the weighing table, curing text) and `templates/labels*.toml`
+//! (label sheet geometry and the fields on each label). Field names are checked against the
+//! known ones, and a mistake is reported with the file and line.
+
+use std::path::Path;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::canvas::Paper;
+use crate::error::{Result, SheetError};
+
+/// Built-in copies of the repository's templates, used when no template file is given.
+pub const DEFAULT_PROTOCOL: &str = include_str!("../../../templates/protocol.toml");
+pub const DEFAULT_LABELS_A4: &str = include_str!("../../../templates/labels-a4.toml");
+pub const DEFAULT_LABELS_LETTER: &str = include_str!("../../../templates/labels-letter.toml");
+
+/// Fields the protocol header may show.
+pub const HEADER_FIELDS: &[&str] = &["batch", "plan_date", "printed", "weighings", "parts", "waste", "balance"];
+/// Columns the weighing table may have.
+pub const COLUMN_FIELDS: &[&str] = &[
+    "step", "container", "add", "target_g", "tolerance_g", "actual_g", "initials", "time", "operator", "deviation",
+];
+/// Fields a container label may show.
+pub const LABEL_FIELDS: &[&str] = &["label_id", "contents", "concentration", "mass", "date", "maker", "batch", "step"];
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lab {
+    pub name: String,
+    #[serde(default)]
+    pub address: String,
+    /// A short mark printed in a box at the top left (the lab's logo as text).
+    #[serde(default)]
+    pub logo_text: String,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PageSpec {
+    pub paper: Spanned<String>,
+    pub margin_mm: f32,
+    pub font_size_pt: f32,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Column {
+    pub field: Spanned<String>,
+    pub title: String,
+    pub width_mm: f32,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table {
+    pub title: String,
+    pub columns: Vec<Column>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Header {
+    pub fields: Vec<Spanned<String>>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Curing {
+    /// When and how the catalyst goes in (the amount comes from the plan).
+    pub catalyst: String,
+    /// Cure schedule, e.g. "24 h at 23 °C".
+    pub time: String,
+}
+
+/// `templates/protocol.toml`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProtocolTemplate {
+    pub lab: Lab,
+    pub page: PageSpec,
+    pub header: Header,
+    pub protocol: Table,
+    pub record: Table,
+    pub curing: Curing,
+    #[serde(skip)]
+    pub file: String,
+    #[serde(skip)]
+    pub paper: Option<Paper>,
+}
+
+/// `templates/labels-*.toml`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabelTemplate {
+    /// What the sheet is, e.g. "A4, 2 x 7 labels 99.1 x 38.1 mm".
+    pub name: String,
+    pub paper: Spanned<String>,
+    pub columns: u32,
+    pub rows: u32,
+    pub label_width_mm: f32,
+    pub label_height_mm: f32,
+    pub left_mm: f32,
+    pub top_mm: f32,
+    pub gap_x_mm: f32,
+    pub gap_y_mm: f32,
+    pub qr_size_mm: f32,
+    pub font_size_pt: f32,
+    /// Print a thin outline of every label (helps on plain paper; off for pre-cut sheets).
+    #[serde(default)]
+    pub outline: bool,
+    pub fields: Vec<Spanned<String>>,
+    #[serde(skip)]
+    pub file: String,
+    #[serde(skip)]
+    pub paper_size: Option<Paper>,
+}
+
+fn line_of(src: &str, offset: usize) -> usize {
+    src[..offset.min(src.len())].bytes().filter(|&b| b == b'\n').count() + 1
+}
+
+fn parse_toml<T: for<'de> Deserialize<'de>>(src: &str, file: &str) -> Result<T> {
+    toml::from_str(src).map_err(|e| SheetError::Template {
+        file: file.to_string(),
+        line: e.span().map(|s| line_of(src, s.start)).unwrap_or(0),
+        message: e.message().to_string(),
+    })
+}
+
+fn check_fields<'a>(
+    src: &str,
+    file: &str,
+    section: &str,
+    fields: impl IntoIterator<Item = &'a Spanned<String>>,
+    known: &[&str],
+) -> Result<()> {
+    for f in fields {
+        if !known.contains(&f.get_ref().as_str()) {
+            return Err(SheetError::UnknownField {
+                file: file.to_string(),
+                line: line_of(src, f.span().start),
+                section: section.to_string(),
+                field: f.get_ref().clone(),
+                known: known.join(", "),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn check_paper(src: &str, file: &str, paper: &Spanned<String>) -> Result<Paper> {
+    Paper::parse(paper.get_ref()).map_err(|e| SheetError::Template {
+        file: file.to_string(),
+        line: line_of(src, paper.span().start),
+        message: e.to_string(),
+    })
+}
+
+impl ProtocolTemplate {
+    /// Parse and check a protocol template; `file` names it in errors.
+    pub fn parse(src: &str, file: &str) -> Result<ProtocolTemplate> {
+        let mut t: ProtocolTemplate = parse_toml(src, file)?;
+        t.file = file.to_string();
+        t.paper = Some(check_paper(src, file, &t.page.paper)?);
+        check_fields(src, file, "[header] fields", &t.header.fields, HEADER_FIELDS)?;
+        check_fields(src, file, "[protocol] columns", t.protocol.columns.iter().map(|c| &c.field), COLUMN_FIELDS)?;
+        check_fields(src, file, "[record] columns", t.record.columns.iter().map(|c| &c.field), COLUMN_FIELDS)?;
+        Ok(t)
+    }
+    pub fn builtin() -> ProtocolTemplate {
+        ProtocolTemplate::parse(DEFAULT_PROTOCOL, "templates/protocol.toml").expect("the built-in protocol template is valid")
+    }
+    pub fn load(path: &Path) -> Result<ProtocolTemplate> {
+        let src = std::fs::read_to_string(path).map_err(|source| SheetError::TemplateIo { path: path.to_path_buf(), source })?;
+        ProtocolTemplate::parse(&src, &path.display().to_string())
+    }
+    pub fn paper(&self) -> Paper {
+        self.paper.unwrap_or(Paper::A4)
+    }
+}
+
+impl LabelTemplate {
+    pub fn parse(src: &str, file: &str) -> Result<LabelTemplate> {
+        let mut t: LabelTemplate = parse_toml(src, file)?;
+        t.file = file.to_string();
+        t.paper_size = Some(check_paper(src, file, &t.paper)?);
+        check_fields(src, file, "fields", &t.fields, LABEL_FIELDS)?;
+        if t.columns == 0 || t.rows == 0 {
+            return Err(SheetError::Template { file: file.into(), line: 1, message: "columns and rows must be at least 1".into() });
+        }
+        let (w, h) = t.paper().size_mm();
+        let right = t.left_mm + t.columns as f32 * t.label_width_mm + (t.columns - 1) as f32 * t.gap_x_mm;
+        let bottom = t.top_mm + t.rows as f32 * t.label_height_mm + (t.rows - 1) as f32 * t.gap_y_mm;
+        if right > w + 0.5 || bottom > h + 0.5 {
+            return Err(SheetError::Template {
+                file: file.into(),
+                line: 1,
+                message: format!("the labels reach {right:.1} mm x {bottom:.1} mm, beyond the {w} mm x {h} mm paper"),
+            });
+        }
+        Ok(t)
+    }
+    pub fn builtin(paper: Paper) -> LabelTemplate {
+        match paper {
+            Paper::A4 => LabelTemplate::parse(DEFAULT_LABELS_A4, "templates/labels-a4.toml"),
+            Paper::Letter => LabelTemplate::parse(DEFAULT_LABELS_LETTER, "templates/labels-letter.toml"),
+        }
+        .expect("the built-in label templates are valid")
+    }
+    pub fn load(path: &Path) -> Result<LabelTemplate> {
+        let src = std::fs::read_to_string(path).map_err(|source| SheetError::TemplateIo { path: path.to_path_buf(), source })?;
+        LabelTemplate::parse(&src, &path.display().to_string())
+    }
+    pub fn paper(&self) -> Paper {
+        self.paper_size.unwrap_or(Paper::A4)
+    }
+}

@@ -1,0 +1,238 @@
+//! `tintlab measure show|import`: read a Measurement back, or run the import pipeline on a
+//! capture folder, a profile CSV or a Measurement file and report per band the reflectance, the
+//! fit range and a quality flag (crate `tintlab-measure`).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context as _, Result};
+use clap::{Args, Subcommand};
+use serde::Serialize;
+use tintlab_measure::{import_path, ImportRequest, Measurement};
+use tintlab_model::Band;
+
+use super::{emit, Context};
+
+#[derive(Debug, Args)]
+pub struct MeasureArgs {
+    #[command(subcommand)]
+    pub command: MeasureCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum MeasureCommand {
+    /// Print a Measurement JSON file (validated) as a table, or as JSON with --json.
+    Show(ShowArgs),
+    /// Import a device capture folder (capture.toml), a profile CSV or a Measurement JSON file.
+    Import(ImportArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    /// The Measurement JSON file.
+    pub file: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ImportArgs {
+    /// A capture folder (with capture.toml or capture.json), a capture manifest, a profile CSV
+    /// (r_mm plus one column per band) or a Measurement JSON file.
+    pub path: PathBuf,
+    /// Write the Measurement JSON here.
+    #[arg(long, value_name = "FILE.json")]
+    pub out: Option<PathBuf>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Override a band's fit range, e.g. --fit-range blue=1.2:6.5 (mm); repeatable.
+    #[arg(long = "fit-range", value_name = "BAND=R0:R1")]
+    pub fit_range: Vec<String>,
+    /// Tolerance of the automatic fit range: allowed deviation of log(r R) from a line (natural log).
+    #[arg(long, default_value_t = 0.05)]
+    pub tolerance: f64,
+    /// Profile CSV only: reflectance side file (band,reflectance or wavelength_nm,reflectance).
+    #[arg(long, value_name = "FILE.csv")]
+    pub reflectance: Option<PathBuf>,
+    /// Profile CSV only: sample thickness in mm, or "inf" for semi-infinite (overrides the file).
+    #[arg(long, value_name = "MM|inf")]
+    pub thickness: Option<String>,
+    /// Profile CSV only: LED band definitions for spectra (default: the shipped data/bands.json).
+    #[arg(long, value_name = "FILE.json")]
+    pub bands: Option<PathBuf>,
+    /// Capture only: where merged exposure stacks are saved as OpenEXR (default: <capture>/hdr).
+    #[arg(long, value_name = "DIR")]
+    pub hdr_dir: Option<PathBuf>,
+}
+
+pub fn run(args: &MeasureArgs, _ctx: &Context) -> Result<()> {
+    match &args.command {
+        MeasureCommand::Show(a) => show(a),
+        MeasureCommand::Import(a) => import(a),
+    }
+}
+
+fn show(a: &ShowArgs) -> Result<()> {
+    let m = Measurement::read(&a.file)?;
+    emit(a.json, &m, || human_measurement(&m))
+}
+
+fn fmt_thickness(t: Option<f64>) -> String {
+    t.map_or("semi-infinite".into(), |d| format!("{d} mm"))
+}
+
+fn human_measurement(m: &Measurement) -> String {
+    let mut s = format!(
+        "{}\n  thickness {}, eta {}, reflectance convention {}\n",
+        m.name,
+        fmt_thickness(m.thickness_mm),
+        m.eta,
+        m.reflectance_convention.name()
+    );
+    s += "  band     reflectance   profile (mm)     points   fit range (mm)        quality\n";
+    for (b, bm) in &m.bands {
+        let p = &bm.profile;
+        s += &format!(
+            "  {:<8} {:<13} {:>6.2} - {:<6.2}  {:>6}   {:>6.2} - {:<6.2} {:<6} {:?}\n",
+            b.name(),
+            format!("{:.4}", bm.reflectance),
+            p.r_mm[0],
+            p.r_mm[p.len() - 1],
+            p.len(),
+            bm.fit_range.r0_mm,
+            bm.fit_range.r1_mm,
+            format!("{:?}", bm.fit_range.source).to_lowercase(),
+            bm.quality.flag
+        );
+        for n in &bm.quality.notes {
+            s += &format!("           note: {n}\n");
+        }
+    }
+    let pv = &m.provenance;
+    for (k, v) in [
+        ("sample", &pv.sample_id),
+        ("target", &pv.target_id),
+        ("date", &pv.date),
+        ("operator", &pv.operator),
+        ("device", &pv.device_id),
+        ("calibration", &pv.calibration_id),
+        ("importer", &pv.importer),
+    ] {
+        if let Some(v) = v {
+            s += &format!("  {k}: {v}\n");
+        }
+    }
+    if !pv.source_files.is_empty() {
+        s += &format!(
+            "  {} source file(s) with SHA-256 hashes (see --json)\n",
+            pv.source_files.len()
+        );
+    }
+    s.trim_end().to_string()
+}
+
+fn parse_fit_range(s: &str) -> Result<(Band, [f64; 2])> {
+    let (b, r) = s
+        .split_once('=')
+        .with_context(|| format!("--fit-range {s}: write BAND=R0:R1, e.g. blue=1.2:6.5 (mm)"))?;
+    let band = Band::parse(b.trim()).with_context(|| {
+        format!("--fit-range {s}: unknown band '{b}' (blue, cyan, green, orange, red)")
+    })?;
+    let (r0, r1) = r
+        .split_once(':')
+        .with_context(|| format!("--fit-range {s}: write R0:R1 in mm, e.g. 1.2:6.5"))?;
+    let r0: f64 = r0
+        .trim()
+        .parse()
+        .with_context(|| format!("--fit-range {s}: '{r0}' is not a number"))?;
+    let r1: f64 = r1
+        .trim()
+        .parse()
+        .with_context(|| format!("--fit-range {s}: '{r1}' is not a number"))?;
+    if !(r0.is_finite() && r1.is_finite() && r0 < r1) {
+        bail!("--fit-range {s}: need r0 < r1 (mm)");
+    }
+    Ok((band, [r0, r1]))
+}
+
+pub(crate) fn parse_thickness(s: &str) -> Result<Option<f64>> {
+    let t = s.trim().to_ascii_lowercase();
+    if ["inf", "infinite", "semi-infinite"].contains(&t.as_str()) {
+        return Ok(None);
+    }
+    let d: f64 = t
+        .parse()
+        .with_context(|| format!("thickness '{s}': give mm (e.g. 10) or inf for semi-infinite"))?;
+    if !(d.is_finite() && d > 0.0) {
+        bail!("thickness {s} mm: the thickness must be > 0 mm (or inf for semi-infinite)");
+    }
+    Ok(Some(d))
+}
+
+#[derive(Serialize)]
+struct ImportOutput<'a> {
+    #[serde(flatten)]
+    report: &'a tintlab_measure::ImportReport,
+    out: Option<String>,
+}
+
+fn import(a: &ImportArgs) -> Result<()> {
+    if !(a.tolerance.is_finite() && a.tolerance > 0.0) {
+        bail!(
+            "--tolerance {}: give a positive tolerance in natural-log units (0.05 = 5 %)",
+            a.tolerance
+        );
+    }
+    let mut overrides = BTreeMap::new();
+    for s in &a.fit_range {
+        let (b, r) = parse_fit_range(s)?;
+        overrides.insert(b, r);
+    }
+    let bands = match &a.bands {
+        Some(p) => Some(tintlab_measure::bands::BandSet::read(p)?),
+        None => None,
+    };
+    let req = ImportRequest {
+        path: a.path.clone(),
+        hdr_dir: a.hdr_dir.clone(),
+        fit_overrides: overrides,
+        fit: Some(tintlab_measure::FitRangeOptions {
+            tolerance: a.tolerance,
+            ..Default::default()
+        }),
+        reflectance_file: a.reflectance.clone(),
+        thickness_mm: a.thickness.as_deref().map(parse_thickness).transpose()?,
+        bands,
+    };
+    let (m, report) = import_path(&req)?;
+    if let Some(out) = &a.out {
+        m.write(out)?;
+    }
+    let output = ImportOutput {
+        report: &report,
+        out: a.out.as_ref().map(|p| p.display().to_string()),
+    };
+    emit(a.json, &output, || {
+        let mut s = format!(
+            "imported {} ({}): {}\n",
+            report.source,
+            report.kind,
+            human_measurement(&m)
+        );
+        for (b, r) in &report.bands {
+            if let Some(c) = &r.capture {
+                s += &format!(
+                    "\n  {b}: LED drift {:+.2} %, reference patches agree within {:.2} %",
+                    (c.led_drift - 1.0) * 100.0,
+                    c.reference_spread * 100.0
+                );
+            }
+        }
+        if let Some(out) = &a.out {
+            s += &format!("\nwrote {}", out.display());
+        }
+        s
+    })
+}

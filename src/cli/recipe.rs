@@ -1,0 +1,139 @@
+//! `tintlab recipe`: the pigment recipe that reproduces a measured target (paper section 6.4,
+//! eq. 14; `--method local` adds the local refinement of section 7, eq. 15-17).
+
+use std::path::PathBuf;
+
+use anyhow::{Context as _, Result};
+use clap::{Args, ValueEnum};
+use tintlab_fit::database::Database;
+use tintlab_fit::local::{local_recipe, LocalContext, LocalOptions};
+use tintlab_fit::recipe::{optimise_recipe, RecipeOptions};
+use tintlab_measure::Measurement;
+use tintlab_model::PigmentSet;
+
+use super::Context;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Method {
+    /// Global pigment parameters (section 6.4).
+    Global,
+    /// Local refinement around the recipe (section 7); needs the measurement database.
+    Local,
+}
+
+#[derive(Debug, Args)]
+pub struct RecipeArgs {
+    /// The target's Measurement JSON.
+    pub target: PathBuf,
+    /// The pigment set (e.g. from `tintlab pigments fit`). Without it, the lab given by --db.
+    #[arg(long, value_name = "SET.json")]
+    pub pigments: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = Method::Global)]
+    pub method: Method,
+    /// Thickness of the part to make, mm (default: the target's thickness).
+    #[arg(long, value_name = "MM")]
+    pub thickness: Option<f64>,
+    /// Cure limit: the largest total pigment mass fraction (default: the pigment set's, 0.05 = 5 %).
+    #[arg(long, value_name = "FRACTION")]
+    pub max_total: Option<f64>,
+    /// The measurement database the local method re-weights (a `tintlab-database` file).
+    #[arg(long, value_name = "DB.json")]
+    pub database: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &RecipeArgs, ctx: &Context) -> Result<()> {
+    let set = match &a.pigments {
+        Some(p) => PigmentSet::read(p)?,
+        None if ctx.db_explicit => anyhow::bail!(
+            "reading pigment sets from the lab database ({}) is not available yet (the store has no pigment-set API); export the set to a file and pass --pigments SET.json",
+            ctx.db.display()
+        ),
+        None => anyhow::bail!("give the pigment set: --pigments SET.json (or a lab with --db LAB)"),
+    };
+    let target = Measurement::read(&a.target)?;
+    let model = super::pigments::model()?;
+    let opts = RecipeOptions {
+        thickness_mm: a.thickness,
+        max_total_fraction: a.max_total,
+        ..RecipeOptions::default()
+    };
+    let result = match a.method {
+        Method::Global => optimise_recipe(model.as_ref(), &set, &target, &opts)?,
+        Method::Local => {
+            let path = a
+                .database
+                .as_ref()
+                .context("--method local needs the measurement database: add --database DB.json")?;
+            let db = Database::read(path)?;
+            let lctx = LocalContext::new(model.as_ref(), &db)?;
+            local_recipe(
+                model.as_ref(),
+                &set,
+                &lctx,
+                &target,
+                &LocalOptions {
+                    recipe: opts,
+                    ..LocalOptions::default()
+                },
+            )?
+        }
+    };
+    super::emit(a.json, &result, || {
+        let mut s = format!(
+            "recipe for '{}' ({} method, {}{}):\n",
+            target.name,
+            match a.method {
+                Method::Global => "global",
+                Method::Local => "local",
+            },
+            result
+                .thickness_mm
+                .map_or("semi-infinite".to_string(), |d| format!("{d} mm thick")),
+            if result.total_cap_active {
+                format!(
+                    ", at the {:.2} % cure limit",
+                    result.max_total_fraction * 100.0
+                )
+            } else {
+                String::new()
+            }
+        );
+        for (p, f) in &result.fractions {
+            s += &format!("  {p:<8} {:>9.5} % (mass fraction {:.7})\n", f * 100.0, f);
+        }
+        s += &format!(
+            "distance (eq. 14) {:.3e}; {} iteration(s); {:.2} s\n",
+            result.distance, result.iterations, result.seconds
+        );
+        if !result.iteration_distances.is_empty() {
+            s += &format!(
+                "local rounds' distances: {}\n",
+                result
+                    .iteration_distances
+                    .iter()
+                    .map(|d| format!("{d:.3e}"))
+                    .collect::<Vec<_>>()
+                    .join(" -> ")
+            );
+        }
+        for (b, g) in &result.bands {
+            s += &format!(
+                "  {b:<7} reflectance {:.4} (target {:.4}), profile E {:.2e}{}\n",
+                g.predicted_reflectance,
+                g.target_reflectance,
+                g.distance.profile,
+                g.shortfall
+                    .as_ref()
+                    .map_or(String::new(), |x| format!("  SHORT: {x}"))
+            );
+        }
+        s += if result.in_gamut {
+            "in gamut: every band is reproduced within tolerance"
+        } else {
+            "OUT OF GAMUT: this is the best recipe the pigments allow"
+        };
+        s
+    })
+}

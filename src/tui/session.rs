@@ -1,0 +1,175 @@
+//! The session: the app state plus the things it acts on (the lab database, the balance
+//! thread, the running job). It turns actions into state changes and carries out the effects;
+//! the terminal loop and the tests both drive it through [`Session::dispatch`].
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::{Context as _, Result};
+use chrono::NaiveDate;
+use tintlab_store::Store;
+
+use super::action::Action;
+use super::app::{App, Effect, JobView, RecipeView};
+use super::keymap::KeyMap;
+use super::snapshot::LabSnapshot;
+use super::worker::{BalanceCommand, BalanceLink, Job};
+
+pub struct Session {
+    pub app: App,
+    pub store: Store,
+    pub balance: Option<BalanceLink>,
+    pub job: Option<Job<RecipeView>>,
+    /// The shipped data directory (reflectance tables for the forward model).
+    pub data_dir: PathBuf,
+    today: NaiveDate,
+}
+
+impl Session {
+    pub fn new(
+        store: Store,
+        keymap: KeyMap,
+        truecolor: bool,
+        today: NaiveDate,
+        data_dir: PathBuf,
+    ) -> Result<Session> {
+        let lab = LabSnapshot::load(&store, today)?;
+        Ok(Session {
+            app: App::new(lab, keymap, truecolor),
+            store,
+            balance: None,
+            job: None,
+            data_dir,
+            today,
+        })
+    }
+
+    pub fn attach_balance(&mut self, link: BalanceLink) {
+        self.app.balance.name = Some(link.name.clone());
+        self.app.balance.simulated = link.simulated;
+        self.balance = Some(link);
+    }
+
+    pub fn reload(&mut self) -> Result<()> {
+        self.app.lab = LabSnapshot::load(&self.store, self.today)?;
+        Ok(())
+    }
+
+    pub fn dispatch(&mut self, action: Action) {
+        for effect in self.app.apply(action) {
+            if let Err(e) = self.run_effect(effect) {
+                self.app.message = Some(format!("{e:#}"));
+                tracing::warn!("{e:#}");
+            }
+        }
+    }
+
+    fn run_effect(&mut self, effect: Effect) -> Result<()> {
+        match effect {
+            Effect::Record(w) => {
+                let r = self
+                    .store
+                    .record_weighing(&w)
+                    .context("the weighing was NOT recorded")?;
+                if !r.warnings.is_empty() {
+                    self.app.message = Some(r.warnings.join("; "));
+                }
+                tracing::info!(weighing = r.weighing_id, "recorded");
+            }
+            Effect::Tare => {
+                if let Some(b) = &self.balance {
+                    let _ = b.commands.send(BalanceCommand::Tare);
+                    // The next readings are stale until the tare lands.
+                    self.app.balance.reading = None;
+                }
+            }
+            Effect::Pour(g, d) => {
+                if let Some(b) = &self.balance {
+                    let _ = b.commands.send(BalanceCommand::Pour(g, d));
+                }
+            }
+            Effect::Reload => self.reload()?,
+            Effect::CancelJob => {
+                if let Some(j) = self.job.take() {
+                    j.cancel();
+                    self.app.message = Some(format!("cancelled: {}", j.name));
+                }
+                self.app.job = None;
+            }
+            Effect::ComputeRecipe { target } => {
+                let m = self.app.lab.targets[target].clone();
+                let set = self
+                    .app
+                    .lab
+                    .pigment_sets
+                    .first()
+                    .cloned()
+                    .context("the lab has no pigment set")?;
+                let data_dir = self.data_dir.clone();
+                let name = format!("recipe for {}", m.name);
+                let job = Job::spawn(name.clone(), move || {
+                    let result = tintlab_fit::forward::default_model(&data_dir)
+                        .and_then(|model| {
+                            tintlab_fit::recipe::optimise_recipe(
+                                model.as_ref(),
+                                &set,
+                                &m,
+                                &Default::default(),
+                            )
+                        })
+                        .map_err(|e| e.to_string());
+                    RecipeView {
+                        target: m.name.clone(),
+                        result,
+                    }
+                });
+                self.app.job = Some(JobView {
+                    name,
+                    elapsed_s: 0.0,
+                });
+                self.job = Some(job);
+            }
+        }
+        Ok(())
+    }
+
+    /// Take in what the workers produced since the last frame.
+    pub fn pump(&mut self) {
+        let mut events = Vec::new();
+        if let Some(b) = &self.balance {
+            while let Ok(a) = b.events.try_recv() {
+                events.push(a);
+            }
+        }
+        for a in events {
+            self.dispatch(a);
+        }
+        self.poll_job(None);
+    }
+
+    /// Check the job; with `wait`, block up to that long for it (tests).
+    pub fn poll_job(&mut self, wait: Option<Duration>) {
+        let Some(job) = &self.job else { return };
+        let done = match wait {
+            Some(t) => job.wait(t),
+            None => job.poll(),
+        };
+        match done {
+            Some(view) => {
+                self.app.message = Some(match &view.result {
+                    Ok(r) => format!("recipe for {} ready ({:.1} s)", view.target, r.seconds),
+                    Err(e) => format!("no recipe for {}: {e}", view.target),
+                });
+                self.app.recipes.retain(|r| r.target != view.target);
+                self.app.recipes.push(view);
+                self.job = None;
+                self.app.job = None;
+            }
+            None => {
+                if let (Some(j), Some(v)) = (&self.job, self.app.job.as_mut()) {
+                    v.elapsed_s = j.started.elapsed().as_secs_f64();
+                }
+            }
+        }
+    }
+}

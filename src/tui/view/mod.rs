@@ -1,0 +1,268 @@
+//! Drawing: every screen is a function of the [`App`] state (no I/O, no clocks), so a render
+//! is deterministic and snapshot-testable. The frame: tab bar, the screen, a status line; the
+//! help overlay on top; a plain message instead when the terminal is below 80x24.
+
+mod bench;
+mod big;
+mod inventory;
+mod measurements;
+mod other;
+mod plan;
+mod today;
+
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, Borders, Clear, Paragraph, Tabs, Wrap};
+use ratatui::Frame;
+
+use super::action::{Action, Screen};
+use super::app::App;
+
+pub const MIN_WIDTH: u16 = 80;
+pub const MIN_HEIGHT: u16 = 24;
+
+/// Colours: truecolor when the terminal says so (COLORTERM), the 16 named colours otherwise.
+#[derive(Debug, Clone, Copy)]
+pub struct Theme {
+    pub truecolor: bool,
+}
+
+impl Theme {
+    pub fn good(self) -> Color {
+        if self.truecolor {
+            Color::Rgb(80, 200, 120)
+        } else {
+            Color::Green
+        }
+    }
+    pub fn warn(self) -> Color {
+        if self.truecolor {
+            Color::Rgb(230, 180, 60)
+        } else {
+            Color::Yellow
+        }
+    }
+    pub fn bad(self) -> Color {
+        if self.truecolor {
+            Color::Rgb(230, 80, 70)
+        } else {
+            Color::Red
+        }
+    }
+    pub fn accent(self) -> Color {
+        if self.truecolor {
+            Color::Rgb(110, 170, 240)
+        } else {
+            Color::Cyan
+        }
+    }
+    pub fn dim(self) -> Style {
+        Style::default().fg(Color::DarkGray)
+    }
+    pub fn selected(self) -> Style {
+        Style::default().add_modifier(Modifier::REVERSED)
+    }
+}
+
+/// Whether the terminal renders 24-bit colour (the COLORTERM convention).
+pub fn truecolor_from_env() -> bool {
+    std::env::var("COLORTERM").is_ok_and(|v| v == "truecolor" || v == "24bit")
+}
+
+pub fn render(f: &mut Frame, app: &App) {
+    let area = f.area();
+    if area.width < MIN_WIDTH || area.height < MIN_HEIGHT {
+        let msg = format!(
+            "tintlab needs a terminal of at least {MIN_WIDTH}x{MIN_HEIGHT}; this one is {}x{}.\nEnlarge the window (or reduce the font size). q quits.",
+            area.width, area.height
+        );
+        f.render_widget(Paragraph::new(msg).wrap(Wrap { trim: true }), area);
+        return;
+    }
+    let theme = Theme {
+        truecolor: app.truecolor,
+    };
+    let [tabs, body, status] = Layout::vertical([
+        Constraint::Length(1),
+        Constraint::Min(1),
+        Constraint::Length(1),
+    ])
+    .areas(area);
+    let titles: Vec<Line> = Screen::ALL
+        .iter()
+        .enumerate()
+        .map(|(i, s)| Line::from(format!("{} {}", i + 1, s.tab_title(area.width))))
+        .collect();
+    f.render_widget(
+        Tabs::new(titles)
+            .select(app.screen.index())
+            .highlight_style(
+                Style::default()
+                    .fg(theme.accent())
+                    .add_modifier(Modifier::BOLD | Modifier::REVERSED),
+            )
+            .divider("|"),
+        tabs,
+    );
+    match app.screen {
+        Screen::Today => today::render(f, body, app, theme),
+        Screen::Inventory => inventory::render(f, body, app, theme),
+        Screen::Measurements => measurements::render(f, body, app, theme),
+        Screen::Pigments => other::pigments(f, body, app, theme),
+        Screen::Targets => other::targets(f, body, app, theme),
+        Screen::Editor => other::editor(f, body, app, theme),
+        Screen::Plan => plan::render(f, body, app, theme),
+        Screen::Bench => bench::render(f, body, app, theme),
+    }
+    render_status(f, status, app, theme);
+    if app.help {
+        render_help(f, area, app);
+    }
+}
+
+fn render_status(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
+    let hints = " ? help  Tab/1-8 screens  q quit ";
+    let [left, right] = Layout::horizontal([
+        Constraint::Min(10),
+        Constraint::Length(hints.chars().count() as u16),
+    ])
+    .areas(area);
+    let mut spans = vec![];
+    if let Some(job) = &app.job {
+        spans.push(Span::styled(
+            format!(
+                " working: {} ({:.0} s, x cancels) ",
+                job.name, job.elapsed_s
+            ),
+            Style::default().fg(theme.warn()),
+        ));
+    }
+    if let Some(m) = &app.message {
+        spans.push(Span::raw(format!(" {m} ")));
+    }
+    if spans.is_empty() {
+        spans.push(Span::styled(format!(" lab: {} ", app.lab.db), theme.dim()));
+    }
+    f.render_widget(Paragraph::new(Line::from(spans)), left);
+    f.render_widget(Paragraph::new(hints).style(theme.dim()), right);
+}
+
+/// The keys of the current screen: (action, what it does).
+pub fn screen_keys(screen: Screen) -> Vec<(Action, &'static str)> {
+    let mut keys = match screen {
+        Screen::Today => vec![],
+        Screen::Inventory => vec![
+            (Action::Up, "previous container"),
+            (Action::Down, "next container"),
+            (
+                Action::Search,
+                "search (label, kind, location, material); Enter keeps, Esc clears",
+            ),
+        ],
+        Screen::Measurements => vec![
+            (Action::Up, "previous measurement"),
+            (Action::Down, "next measurement"),
+            (Action::Left, "previous band"),
+            (Action::Right, "next band"),
+            (Action::FitStartLeft, "fit range start one point left"),
+            (Action::FitStartRight, "fit range start one point right"),
+            (Action::FitEndLeft, "fit range end one point left"),
+            (Action::FitEndRight, "fit range end one point right"),
+        ],
+        Screen::Pigments => vec![
+            (Action::Up, "previous pigment"),
+            (Action::Down, "next pigment"),
+        ],
+        Screen::Targets => vec![
+            (Action::Up, "previous target"),
+            (Action::Down, "next target"),
+            (
+                Action::ComputeRecipe,
+                "compute a recipe (global method, runs in the background)",
+            ),
+            (Action::CancelJob, "cancel the running computation"),
+        ],
+        Screen::Editor => vec![],
+        Screen::Plan => vec![
+            (Action::Up, "previous plan"),
+            (Action::Down, "next plan"),
+            (Action::Left, "previous step"),
+            (Action::Right, "next step"),
+            (Action::Select, "weigh this plan at the bench"),
+        ],
+        Screen::Bench => vec![
+            (Action::Tare, "tare the balance"),
+            (Action::SimPour, "simulated balance: pour the target amount"),
+            (
+                Action::Confirm,
+                "record the reading (stable, inside tolerance)",
+            ),
+            (
+                Action::ConfirmOverride,
+                "record it although outside tolerance (flagged)",
+            ),
+        ],
+    };
+    keys.extend([
+        (Action::NextScreen, "next screen"),
+        (Action::ToggleHelp, "this help"),
+        (Action::Reload, "reload the lab database"),
+        (Action::Quit, "quit"),
+    ]);
+    keys
+}
+
+fn render_help(f: &mut Frame, area: Rect, app: &App) {
+    let keys = screen_keys(app.screen);
+    let mut lines = vec![
+        Line::from(format!(
+            "Keys on {} (1-8 jump to a screen)",
+            app.screen.title()
+        ))
+        .style(Style::default().add_modifier(Modifier::BOLD)),
+        Line::from(""),
+    ];
+    for (action, what) in keys {
+        let names = app.keymap.keys_for(&action).join(" ");
+        lines.push(Line::from(format!("{names:>14}  {what}")));
+    }
+    lines.push(Line::from(""));
+    lines.push(Line::from(
+        "Rebind keys in keys.toml in the data directory (or TINTLAB_KEYS). Esc or ? closes.",
+    ));
+    let h = (lines.len() as u16 + 2).min(area.height);
+    let w = 84.min(area.width);
+    let r = Rect {
+        x: area.x + (area.width - w) / 2,
+        y: area.y + (area.height - h) / 2,
+        width: w,
+        height: h,
+    };
+    f.render_widget(Clear, r);
+    f.render_widget(
+        Paragraph::new(lines).block(Block::default().borders(Borders::ALL).title(" Help ")),
+        r,
+    );
+}
+
+/// A bordered block with a title.
+pub fn panel<'a>(title: impl AsRef<str>) -> Block<'a> {
+    Block::default()
+        .borders(Borders::ALL)
+        .title(format!(" {} ", title.as_ref()))
+}
+
+/// Percent with enough digits for tiny pigment fractions.
+pub fn percent(fraction: f64) -> String {
+    let p = fraction * 100.0;
+    if p == 0.0 {
+        "0 %".into()
+    } else if p.abs() >= 1.0 {
+        format!("{p:.2} %")
+    } else if p.abs() >= 0.01 {
+        format!("{p:.4} %")
+    } else {
+        format!("{p:.2e} %")
+    }
+}

@@ -1,0 +1,146 @@
+//! The fitting commands end to end: `simulate database` (model-consistent, fast), `pigments fit`,
+//! `recipe` (JSON keys of issue 4), and their bad-input errors.
+
+use std::path::Path;
+use std::process::Command;
+
+fn tintlab(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_tintlab"))
+        .args(args)
+        .env(
+            "TINTLAB_LOG_FILE",
+            std::env::temp_dir().join("tintlab-cli-fit.log"),
+        )
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = tintlab(args);
+    assert!(
+        o.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout).unwrap()
+}
+
+fn err(args: &[&str]) -> String {
+    let o = tintlab(args);
+    assert!(!o.status.success(), "{args:?} should fail");
+    String::from_utf8(o.stderr).unwrap()
+}
+
+#[test]
+fn database_pigment_fit_and_recipe() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).display().to_string();
+    let table1 = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data/pigments/papas2013-table1.json")
+        .display()
+        .to_string();
+    ok(&[
+        "simulate",
+        "database",
+        "--pigments",
+        &table1,
+        "--out",
+        &p("db.json"),
+        "--model-only",
+        "--levels",
+        "3",
+        "--json",
+    ]);
+    let fit: serde_json::Value = serde_json::from_str(&ok(&[
+        "pigments",
+        "fit",
+        &p("db.json"),
+        "--out",
+        &p("set.json"),
+        "--json",
+    ]))
+    .unwrap();
+    assert!(
+        fit["set"]["pigments"]["white"]["sigma_s"]
+            .as_array()
+            .unwrap()
+            .len()
+            == 5
+    );
+    assert!(
+        fit["samples"].as_array().unwrap().len() == 4 + 5 * 3,
+        "white set of levels + 1, five colour sets of 3"
+    );
+    assert!(Path::new(&p("set.json")).exists());
+
+    // A target: one of the database's measurements.
+    let db: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p("db.json")).unwrap()).unwrap();
+    let target = &db["samples"][8]["measurement"];
+    std::fs::write(p("target.json"), target.to_string()).unwrap();
+    let out: serde_json::Value = serde_json::from_str(&ok(&[
+        "recipe",
+        &p("target.json"),
+        "--pigments",
+        &p("set.json"),
+        "--json",
+    ]))
+    .unwrap();
+    for key in [
+        "fractions",
+        "predicted",
+        "distance",
+        "in_gamut",
+        "iterations",
+        "seconds",
+    ] {
+        assert!(out.get(key).is_some(), "missing key {key}: {out}");
+    }
+    assert!(out["fractions"]["white"].as_f64().unwrap() > 0.0);
+    assert!(out["predicted"]["blue"]["reflectance"].as_f64().is_some());
+    assert!(
+        out["predicted"]["red"]["profile"]["r_mm"]
+            .as_array()
+            .unwrap()
+            .len()
+            >= 3
+    );
+    let human = ok(&[
+        "recipe",
+        &p("target.json"),
+        "--pigments",
+        &p("set.json"),
+        "--max-total",
+        "0.05",
+    ]);
+    assert!(human.contains("white") && human.contains('%'), "{human}");
+
+    // Bad input.
+    assert!(err(&[
+        "recipe",
+        &p("target.json"),
+        "--pigments",
+        &p("set.json"),
+        "--thickness",
+        "0"
+    ])
+    .contains("must be > 0 mm"));
+    assert!(err(&[
+        "recipe",
+        &p("target.json"),
+        "--pigments",
+        &p("set.json"),
+        "--method",
+        "local"
+    ])
+    .contains("--database"));
+    assert!(err(&["recipe", &p("target.json")]).contains("--pigments"));
+    assert!(
+        err(&["--db", &p("lab.sqlite"), "recipe", &p("target.json")])
+            .contains("no pigment-set API")
+    );
+    assert!(
+        err(&["pigments", "fit", &p("missing.json"), "--out", &p("x.json")])
+            .contains("missing.json")
+    );
+}

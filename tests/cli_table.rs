@@ -1,0 +1,248 @@
+//! `tintlab table lookup|invert|build|check` end to end: the JSON contract of issue 2 on the
+//! shipped tables, a small build and check into a temporary directory, and clear errors.
+
+use std::process::{Command, Output};
+
+fn tintlab(args: &[&str]) -> Output {
+    let log = std::env::temp_dir().join(format!("tintlab-cli-table-{}.log", std::process::id()));
+    Command::new(env!("CARGO_BIN_EXE_tintlab"))
+        .args(args)
+        .env("TINTLAB_LOG_FILE", log)
+        .env_remove("TINTLAB_DATA")
+        .output()
+        .expect("run tintlab")
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = tintlab(args);
+    assert!(
+        out.status.success(),
+        "tintlab {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON document on stdout")
+}
+
+fn fails_with(args: &[&str], needle: &str) {
+    let out = tintlab(args);
+    assert!(!out.status.success(), "tintlab {args:?} succeeded");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(needle),
+        "tintlab {args:?}: {err:?} lacks {needle:?}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn lookup_and_invert_round_trip() {
+    for conv in ["device_45_0", "normal_diffuse_sce"] {
+        for tau in ["2.5", "inf"] {
+            let v = json(&[
+                "table",
+                "lookup",
+                "--albedo",
+                "0.97",
+                "--optical-thickness",
+                tau,
+                "--convention",
+                conv,
+                "--json",
+            ]);
+            let r = v["reflectance"].as_f64().unwrap();
+            assert!(r > 0.1 && r < 1.0, "{conv} {tau}: {r}");
+            let r_text = r.to_string();
+            let w = json(&[
+                "table",
+                "invert",
+                "--reflectance",
+                &r_text,
+                "--optical-thickness",
+                tau,
+                "--convention",
+                conv,
+                "--json",
+            ]);
+            let a = w["albedo"].as_f64().unwrap();
+            assert!((a - 0.97).abs() < 1e-6, "{conv} {tau}: {a}");
+        }
+    }
+    // Semi-infinite reflects more than 2.5 optical depths of the same material.
+    let thick = json(&[
+        "table",
+        "lookup",
+        "--albedo",
+        "0.97",
+        "--optical-thickness",
+        "inf",
+        "--convention",
+        "device_45_0",
+        "--json",
+    ]);
+    let thin = json(&[
+        "table",
+        "lookup",
+        "--albedo",
+        "0.97",
+        "--optical-thickness",
+        "2.5",
+        "--convention",
+        "device_45_0",
+        "--json",
+    ]);
+    assert!(thick["reflectance"].as_f64() > thin["reflectance"].as_f64());
+    let out = tintlab(&[
+        "table",
+        "lookup",
+        "--albedo",
+        "0.97",
+        "--optical-thickness",
+        "inf",
+        "--convention",
+        "device_45_0",
+    ]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("semi-infinite"));
+}
+
+#[test]
+fn bad_arguments_give_clear_errors() {
+    let base = [
+        "table",
+        "lookup",
+        "--optical-thickness",
+        "1",
+        "--convention",
+        "device_45_0",
+    ];
+    for albedo in ["1.5", "NaN", "-0.1"] {
+        let mut args = base.to_vec();
+        args.extend(["--albedo", albedo]);
+        fails_with(&args, "albedo");
+    }
+    fails_with(
+        &[
+            "table",
+            "lookup",
+            "--albedo",
+            "0.5",
+            "--optical-thickness",
+            "-1",
+            "--convention",
+            "device_45_0",
+        ],
+        "optical_thickness",
+    );
+    fails_with(
+        &[
+            "table",
+            "lookup",
+            "--albedo",
+            "0.5",
+            "--optical-thickness",
+            "1",
+            "--convention",
+            "sce",
+        ],
+        "normal_diffuse_sce",
+    );
+    fails_with(
+        &[
+            "table",
+            "invert",
+            "--reflectance",
+            "1.8",
+            "--optical-thickness",
+            "inf",
+            "--convention",
+            "device_45_0",
+        ],
+        "outside",
+    );
+    fails_with(
+        &[
+            "table",
+            "invert",
+            "--reflectance",
+            "0.6",
+            "--optical-thickness",
+            "0.1",
+            "--convention",
+            "normal_diffuse_sce",
+        ],
+        "outside",
+    );
+    fails_with(
+        &[
+            "table",
+            "lookup",
+            "--albedo",
+            "0.5",
+            "--optical-thickness",
+            "1",
+            "--convention",
+            "device_45_0",
+            "--table",
+            "/nonexistent/t.json",
+        ],
+        "/nonexistent/t.json",
+    );
+    fails_with(&["table", "check", "--samples", "0"], "samples");
+    fails_with(
+        &["table", "build", "--albedo-nodes", "2", "--out", "/tmp"],
+        "nodes",
+    );
+}
+
+#[test]
+fn small_build_then_check_and_use() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_dir = dir.path().display().to_string();
+    let v = json(&[
+        "table",
+        "build",
+        "--out",
+        &out_dir,
+        "--albedo-nodes",
+        "5",
+        "--tau-nodes",
+        "4",
+        "--albedo-max",
+        "0.99",
+        "--target-se",
+        "0.05",
+        "--json",
+    ]);
+    let file = dir.path().join("reflectance_tables.json");
+    assert!(file.exists());
+    assert_eq!(v["file"], file.display().to_string());
+    let file_text = file.display().to_string();
+    let c = json(&[
+        "table",
+        "check",
+        "--samples",
+        "4",
+        "--table",
+        &file_text,
+        "--json",
+    ]);
+    assert_eq!(c["samples"].as_array().unwrap().len(), 4);
+    let worst = c["max_abs_deviation_se"].as_f64().unwrap();
+    assert!(
+        worst < 4.5,
+        "re-simulation deviates by {worst} standard errors"
+    );
+    let l = json(&[
+        "table",
+        "lookup",
+        "--albedo",
+        "0.5",
+        "--optical-thickness",
+        "3",
+        "--convention",
+        "normal_diffuse_sce",
+        "--table",
+        &file_text,
+        "--json",
+    ]);
+    assert!(l["reflectance"].as_f64().unwrap() > 0.0);
+}
