@@ -7,10 +7,17 @@ use std::path::Path;
 pub fn init(path: &Path) -> Option<tracing_appender::non_blocking::WorkerGuard> {
     let dir = path.parent()?;
     if let Err(e) = std::fs::create_dir_all(dir) {
-        eprintln!("warning: cannot create log directory {}: {e}", dir.display());
+        eprintln!(
+            "warning: cannot create log directory {}: {e}",
+            dir.display()
+        );
         return None;
     }
-    let file = match std::fs::OpenOptions::new().create(true).append(true).open(path) {
+    let file = match std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+    {
         Ok(f) => f,
         Err(e) => {
             eprintln!("warning: cannot open log file {}: {e}", path.display());

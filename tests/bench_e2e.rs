@@ -24,7 +24,7 @@ fn table2_batch_with_over_pours() {
             "--simulate",
             "--headless",
             "--script",
-            "s1.1=+1.0,s46.0=+0.5",
+            "s1.1=+1.0,s46.0=+0.5,s2.0=disconnect,s3.1=unit,s4.0=overload",
         ],
     )
     .output()
@@ -46,6 +46,14 @@ fn table2_batch_with_over_pours() {
     let rec = tintlab::bench::recorded(&progress);
     // The over-pours were recorded as poured.
     assert!((rec[1].1 - 11.0).abs() < 0.011, "s1 base {}", rec[1].1);
+    // The additions interrupted by a fault were completed to their targets after it.
+    for k in [2, 5, 6] {
+        let w = &progress.weighings[k];
+        assert!(
+            (w.actual_g - w.target_g.unwrap()).abs() <= plan.rules.balance_accuracy_g,
+            "{w:?}"
+        );
+    }
     // Recompute every step's composition from the database's weighings, in plan order.
     let mut k = 0;
     let mut grams = vec![vec![0.0; 0]; plan.steps.len()];

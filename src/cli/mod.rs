@@ -11,19 +11,21 @@ use serde::Serialize;
 
 mod balance;
 mod bench;
-mod pigments;
-mod recipe;
-mod validate;
 mod db;
+mod edit;
 mod info;
 mod mc;
 mod measure;
-mod simulate;
+mod pigments;
 mod plan;
 mod qd;
-mod table;
+mod recipe;
+mod sheet;
+mod simulate;
 mod stock;
+mod table;
 mod tui;
+mod validate;
 
 #[derive(Debug, Parser)]
 #[command(name = "tintlab", version, about = "Pigment recipes, dilution plans and guided weighing for translucent silicone", long_about = None)]
@@ -72,6 +74,10 @@ pub enum Command {
     /// At the bench: `run` mixes a plan at the balance, `status` shows its progress; `validate`
     /// runs the recipe validation benchmark of the paper's section 10.1.
     Bench(bench::BenchArgs),
+    /// Printed sheets (PDF): mixing protocol, completed record, container labels with QR codes.
+    Sheet(sheet::SheetArgs),
+    /// The appearance editor: colour and translucency variations of a recipe within the gamut.
+    Edit(edit::EditArgs),
 }
 
 /// Options every command shares.
@@ -89,12 +95,19 @@ pub fn main() -> ExitCode {
         Err(e) => {
             // clap prints help/version to stdout and usage errors to stderr itself.
             let _ = e.print();
-            return if e.use_stderr() { ExitCode::from(2) } else { ExitCode::SUCCESS };
+            return if e.use_stderr() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            };
         }
     };
     let log_path = cli.log_file.clone().unwrap_or_else(crate::paths::log_file);
     let _guard = crate::logging::init(&log_path);
-    let ctx = Context { db: cli.db.clone().unwrap_or_else(crate::paths::default_db), db_explicit: cli.db.is_some() };
+    let ctx = Context {
+        db: cli.db.clone().unwrap_or_else(crate::paths::default_db),
+        db_explicit: cli.db.is_some(),
+    };
     tracing::info!(args = ?std::env::args().collect::<Vec<_>>(), "start");
     match run(cli, &ctx) {
         Ok(()) => ExitCode::SUCCESS,
@@ -123,12 +136,18 @@ fn run(cli: Cli, ctx: &Context) -> Result<()> {
         Some(Command::Demo(args)) => tui::run_demo(&args, ctx),
         Some(Command::Measure(args)) => measure::run(&args, ctx),
         Some(Command::Simulate(args)) => simulate::run(&args, ctx),
+        Some(Command::Sheet(args)) => sheet::run(&args, ctx),
+        Some(Command::Edit(args)) => edit::run(&args, ctx),
     }
 }
 
 /// Print `value` as one JSON document when `json` is set, otherwise the human summary.
 pub fn emit<T: Serialize>(json: bool, value: &T, human: impl FnOnce() -> String) -> Result<()> {
-    let text = if json { serde_json::to_string_pretty(value)? } else { human() };
+    let text = if json {
+        serde_json::to_string_pretty(value)?
+    } else {
+        human()
+    };
     print_stdout(&text)
 }
 

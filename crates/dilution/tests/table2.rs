@@ -59,7 +59,12 @@ fn low_fat_milk_by_hand() {
     assert!((grams("yellow") - 0.03873 / 0.003125).abs() < 1e-9);
     assert!((grams("green") - 3.6e-4 / (0.05 / 2048.0)).abs() < 1e-9);
     // Part A (everything but the catalyst) carries the cured fraction times 1.1.
-    let part_a: f64 = fin.inputs.iter().filter(|x| x.from != "catalyst").map(|x| x.grams).sum();
+    let part_a: f64 = fin
+        .inputs
+        .iter()
+        .filter(|x| x.from != "catalyst")
+        .map(|x| x.grams)
+        .sum();
     assert!((part_a - 300.0 / 1.1).abs() < 1e-9);
     assert!((grams("white") * 0.025 / part_a / 0.0013572 - 1.1).abs() < 1e-9);
     let catalyst = fin.inputs.last().unwrap();

@@ -99,7 +99,10 @@ impl Constraints {
                 self.lower.len()
             )));
         }
-        if self.lower.iter().zip(&self.upper).any(|(l, u)| !(l <= u)) {
+        if self.lower.iter().zip(&self.upper).any(|(l, u)| {
+            l.partial_cmp(u)
+                .is_none_or(|o| o == std::cmp::Ordering::Greater)
+        }) {
             return Err(FitError::Solver(
                 "a lower bound exceeds its upper bound".into(),
             ));

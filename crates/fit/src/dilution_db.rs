@@ -8,6 +8,7 @@
 //! - the largest is the last whose shortest measurable profile (from the fibre edge to where the
 //!   profile falls below the camera's dynamic range) is at least 3 mm in every band;
 //! - `levels` concentrations are spaced geometrically between the two.
+//!
 //! Samples are thick: thickness = max(20 mm, 10 / smallest sigma_t), optical thickness >= 10.
 
 use std::collections::BTreeMap;

@@ -250,7 +250,7 @@ mod tests {
         let scaled: Vec<f64> = v.iter().map(|x| x * 123.4).collect();
         let d = t.distance_parts(&scaled, 0.5);
         assert!(d.profile < 1e-28 && d.reflectance == 0.0, "{d:?}");
-        assert_eq!(t.distance_parts(&scaled, 0.52).reflectance, 0.02f64.powi(2));
+        assert!((t.distance_parts(&scaled, 0.52).reflectance - 0.02f64.powi(2)).abs() < 1e-15);
     }
 
     #[test]

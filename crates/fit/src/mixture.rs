@@ -32,6 +32,9 @@ pub struct Row {
     pub weight: f64,
 }
 
+/// One material's residuals, their derivatives in albedo and sigma_t, and its slab.
+type Evaluated = (Vec<f64>, Vec<f64>, Vec<f64>, SlabBand);
+
 /// (sigma_s, sigma_a) of one pigment in one band, 1/mm per unit mass fraction.
 pub type Coefficients = (f64, f64);
 
@@ -136,7 +139,7 @@ impl Problem for PigmentBandProblem<'_> {
         let coef = self.coefficients_with(x);
         let offsets = self.offsets();
         let n = offsets[self.rows.len()];
-        let parts: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, SlabBand)> = self
+        let parts: Vec<Evaluated> = self
             .rows
             .par_iter()
             .map(|row| {
@@ -218,7 +221,7 @@ impl Problem for RecipeProblem<'_> {
     }
 
     fn residuals_and_jacobian(&self, x: &DVector<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
-        let parts: Vec<(Vec<f64>, Vec<f64>, Vec<f64>, SlabBand)> = (0..self.bands.len())
+        let parts: Vec<Evaluated> = (0..self.bands.len())
             .into_par_iter()
             .map(|b| {
                 let slab = self.slab(b, x)?;

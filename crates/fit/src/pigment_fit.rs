@@ -7,6 +7,7 @@
 //! 2. one stage per colour pigment: its dilution set, base and white fixed, started from a line
 //!    fit through the origin of what the base and white do not explain;
 //! 3. joint refinement: every coefficient over every sample.
+//!
 //! Each stage minimises eq. 13 (the sum of eq. 7 over its samples) with the bounded solver
 //! (coefficients >= 0; several of Table 1's are exactly zero). Eq. 15's weighted version reuses
 //! the same problem with row weights (see `local`).

@@ -16,15 +16,32 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum ModelError {
     #[error("cannot read {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
     #[error("{path} is not valid JSON for a {what}: {source}")]
-    Json { path: String, what: &'static str, source: serde_json::Error },
+    Json {
+        path: String,
+        what: &'static str,
+        source: serde_json::Error,
+    },
     #[error("{0}")]
     Invalid(String),
 }
 
 /// Read and parse a JSON file, naming the file in every error.
-pub fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path, what: &'static str) -> Result<T, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io { path: path.display().to_string(), source })?;
-    serde_json::from_str(&text).map_err(|source| ModelError::Json { path: path.display().to_string(), what, source })
+pub fn read_json<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+    what: &'static str,
+) -> Result<T, ModelError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|source| ModelError::Json {
+        path: path.display().to_string(),
+        what,
+        source,
+    })
 }

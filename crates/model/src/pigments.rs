@@ -71,13 +71,18 @@ impl PigmentSet {
 
     pub fn read(path: &std::path::Path) -> Result<PigmentSet, ModelError> {
         let set: PigmentSet = crate::read_json(path, "pigment set")?;
-        set.validate().map_err(|e| ModelError::Invalid(format!("{}: {e}", path.display())))?;
+        set.validate()
+            .map_err(|e| ModelError::Invalid(format!("{}: {e}", path.display())))?;
         Ok(set)
     }
 
     /// Names of the pigments (everything except the base), sorted.
     pub fn pigment_names(&self) -> Vec<&str> {
-        self.pigments.keys().map(String::as_str).filter(|n| *n != Self::BASE).collect()
+        self.pigments
+            .keys()
+            .map(String::as_str)
+            .filter(|n| *n != Self::BASE)
+            .collect()
     }
 
     pub fn validate(&self) -> Result<(), ModelError> {
@@ -85,7 +90,10 @@ impl PigmentSet {
             return Err(ModelError::Invalid("pigment set has no bands".into()));
         }
         if !(self.eta.is_finite() && self.eta >= 1.0 && self.eta < 3.0) {
-            return Err(ModelError::Invalid(format!("eta = {} is not a plausible refractive index (1 to 3)", self.eta)));
+            return Err(ModelError::Invalid(format!(
+                "eta = {} is not a plausible refractive index (1 to 3)",
+                self.eta
+            )));
         }
         if !(self.max_total_fraction > 0.0 && self.max_total_fraction <= 1.0) {
             return Err(ModelError::Invalid(format!(
@@ -94,7 +102,9 @@ impl PigmentSet {
             )));
         }
         if !self.pigments.contains_key(Self::BASE) {
-            return Err(ModelError::Invalid("pigment set has no 'base' entry (the clear silicone)".into()));
+            return Err(ModelError::Invalid(
+                "pigment set has no 'base' entry (the clear silicone)".into(),
+            ));
         }
         for (name, c) in &self.pigments {
             for (what, v) in [("sigma_s", &c.sigma_s), ("sigma_a", &c.sigma_a)] {
@@ -127,7 +137,9 @@ impl PigmentSet {
         let mut total = 0.0;
         for (name, &f) in fractions {
             if name == Self::BASE {
-                return Err(ModelError::Invalid("a recipe must not list 'base': it is the remainder".into()));
+                return Err(ModelError::Invalid(
+                    "a recipe must not list 'base': it is the remainder".into(),
+                ));
             }
             let c = self.pigments.get(name).ok_or_else(|| {
                 ModelError::Invalid(format!(
@@ -156,7 +168,8 @@ mod tests {
     use super::*;
 
     fn shipped() -> PigmentSet {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/pigments/papas2013-table1.json");
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data/pigments/papas2013-table1.json");
         PigmentSet::read(&p).unwrap()
     }
 
@@ -167,14 +180,21 @@ mod tests {
         // optics.md: 0.2 % white gives sigma_s' = 0.002 * 848.9 = 1.70 /mm in blue, plus base.
         let mix = set.mix(&[("white".to_string(), 0.002)].into()).unwrap();
         let expected = 0.002 * 848.9 + 0.998 * 0.078;
-        assert!((mix.sigma_s[0] - expected).abs() < 1e-12, "{}", mix.sigma_s[0]);
+        assert!(
+            (mix.sigma_s[0] - expected).abs() < 1e-12,
+            "{}",
+            mix.sigma_s[0]
+        );
         assert!((mix.sigma_a[0] - 0.998 * 0.002).abs() < 1e-12);
     }
 
     #[test]
     fn unknown_pigment_is_an_error() {
         let set = shipped();
-        let err = set.mix(&[("whte".to_string(), 0.002)].into()).unwrap_err().to_string();
+        let err = set
+            .mix(&[("whte".to_string(), 0.002)].into())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("unknown pigment 'whte'"), "{err}");
     }
 }

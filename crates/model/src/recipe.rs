@@ -63,9 +63,11 @@ impl Recipe {
             One(Recipe),
             Many(Vec<Recipe>),
         }
-        Ok(match crate::read_json::<OneOrMany>(path, "recipe (or list of recipes)")? {
-            OneOrMany::One(r) => vec![r],
-            OneOrMany::Many(v) => v,
-        })
+        Ok(
+            match crate::read_json::<OneOrMany>(path, "recipe (or list of recipes)")? {
+                OneOrMany::One(r) => vec![r],
+                OneOrMany::Many(v) => v,
+            },
+        )
     }
 }

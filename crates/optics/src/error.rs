@@ -17,10 +17,20 @@ pub enum OpticsError {
 }
 
 /// Check that `value` is finite and within `[lo, hi]`.
-pub fn check_range(name: &'static str, value: f64, lo: f64, hi: f64, expected: &'static str) -> Result<f64, OpticsError> {
+pub fn check_range(
+    name: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    expected: &'static str,
+) -> Result<f64, OpticsError> {
     if value.is_finite() && value >= lo && value <= hi {
         Ok(value)
     } else {
-        Err(OpticsError::InvalidParameter { name, value, expected })
+        Err(OpticsError::InvalidParameter {
+            name,
+            value,
+            expected,
+        })
     }
 }

@@ -6,10 +6,10 @@
 
 pub mod error;
 pub mod fresnel;
-pub mod quantized_diffusion;
-pub mod special;
 pub mod monte_carlo;
+pub mod quantized_diffusion;
 pub mod reflectance_table;
+pub mod special;
 
 pub use error::OpticsError;
 pub use quantized_diffusion::{QdOptions, QdParams, QuantizedDiffusion};

@@ -35,7 +35,12 @@ impl Paper {
 }
 
 pub fn rgb(r: f32, g: f32, b: f32) -> Color {
-    Color::Rgb(Rgb { r, g, b, icc_profile: None })
+    Color::Rgb(Rgb {
+        r,
+        g,
+        b,
+        icc_profile: None,
+    })
 }
 pub fn black() -> Color {
     rgb(0.0, 0.0, 0.0)
@@ -86,19 +91,24 @@ impl<'f> Canvas<'f> {
 
     /// Start a new portrait page; the cursor goes to the top margin.
     pub fn new_page(&mut self) {
-        self.pages.push(PageBuf { width_mm: self.page_w_mm, height_mm: self.page_h_mm, ops: Vec::new() });
+        self.pages.push(PageBuf {
+            width_mm: self.page_w_mm,
+            height_mm: self.page_h_mm,
+            ops: Vec::new(),
+        });
         self.y_mm = self.margin_mm;
     }
 
     /// Start a landscape page (for wide drawings); returns to portrait on the next `new_page`.
     pub fn new_landscape_page(&mut self) {
-        self.pages.push(PageBuf { width_mm: self.page_h_mm, height_mm: self.page_w_mm, ops: Vec::new() });
+        self.pages.push(PageBuf {
+            width_mm: self.page_h_mm,
+            height_mm: self.page_w_mm,
+            ops: Vec::new(),
+        });
         self.y_mm = self.margin_mm;
     }
 
-    pub fn page_count(&self) -> usize {
-        self.pages.len()
-    }
     /// Width and height of the current page, mm.
     pub fn current_size_mm(&self) -> (f32, f32) {
         let p = self.pages.last().expect("a canvas always has a page");
@@ -126,7 +136,11 @@ impl<'f> Canvas<'f> {
     }
 
     fn ops(&mut self) -> &mut Vec<Op> {
-        &mut self.pages.last_mut().expect("a canvas always has a page").ops
+        &mut self
+            .pages
+            .last_mut()
+            .expect("a canvas always has a page")
+            .ops
     }
     fn pt(&self, x_mm: f32, y_mm: f32) -> Point {
         let h = self.current_size_mm().1;
@@ -146,9 +160,14 @@ impl<'f> Canvas<'f> {
         self.ops().extend([
             Op::StartTextSection,
             Op::SetFillColor { col: colour },
-            Op::SetFont { font, size: Pt(size_pt) },
+            Op::SetFont {
+                font,
+                size: Pt(size_pt),
+            },
             Op::SetTextCursor { pos },
-            Op::ShowText { items: vec![TextItem::Text(text.to_string())] },
+            Op::ShowText {
+                items: vec![TextItem::Text(text.to_string())],
+            },
             Op::EndTextSection,
         ]);
     }
@@ -167,10 +186,21 @@ impl<'f> Canvas<'f> {
         let b = self.pt(x2, y2);
         self.ops().extend([
             Op::SetOutlineColor { col: colour },
-            Op::SetOutlineThickness { pt: Pt(thickness_pt) },
+            Op::SetOutlineThickness {
+                pt: Pt(thickness_pt),
+            },
             Op::DrawLine {
                 line: Line {
-                    points: vec![LinePoint { p: a, bezier: false }, LinePoint { p: b, bezier: false }],
+                    points: vec![
+                        LinePoint {
+                            p: a,
+                            bezier: false,
+                        },
+                        LinePoint {
+                            p: b,
+                            bezier: false,
+                        },
+                    ],
                     is_closed: false,
                 },
             },
@@ -178,20 +208,41 @@ impl<'f> Canvas<'f> {
     }
 
     fn polygon(&mut self, pts: &[(f32, f32)], mode: PaintMode) {
-        let points = pts.iter().map(|&(x, y)| LinePoint { p: self.pt(x, y), bezier: false }).collect();
+        let points = pts
+            .iter()
+            .map(|&(x, y)| LinePoint {
+                p: self.pt(x, y),
+                bezier: false,
+            })
+            .collect();
         self.ops().push(Op::DrawPolygon {
-            polygon: Polygon { rings: vec![PolygonRing { points }], mode, winding_order: WindingOrder::NonZero },
+            polygon: Polygon {
+                rings: vec![PolygonRing { points }],
+                mode,
+                winding_order: WindingOrder::NonZero,
+            },
         });
     }
 
     /// An outlined box with its top-left corner at (x, y).
     pub fn rect(&mut self, x: f32, y: f32, w: f32, h: f32, thickness_pt: f32, colour: Color) {
-        self.ops().extend([Op::SetOutlineColor { col: colour }, Op::SetOutlineThickness { pt: Pt(thickness_pt) }]);
-        self.polygon(&[(x, y), (x + w, y), (x + w, y + h), (x, y + h)], PaintMode::Stroke);
+        self.ops().extend([
+            Op::SetOutlineColor { col: colour },
+            Op::SetOutlineThickness {
+                pt: Pt(thickness_pt),
+            },
+        ]);
+        self.polygon(
+            &[(x, y), (x + w, y), (x + w, y + h), (x, y + h)],
+            PaintMode::Stroke,
+        );
     }
     pub fn fill_rect(&mut self, x: f32, y: f32, w: f32, h: f32, colour: Color) {
         self.ops().push(Op::SetFillColor { col: colour });
-        self.polygon(&[(x, y), (x + w, y), (x + w, y + h), (x, y + h)], PaintMode::Fill);
+        self.polygon(
+            &[(x, y), (x + w, y), (x + w, y + h), (x, y + h)],
+            PaintMode::Fill,
+        );
     }
 
     /// A line from (x1, y1) to (x2, y2) with a filled head at the second point.
@@ -204,7 +255,14 @@ impl<'f> Canvas<'f> {
         self.line(x1, y1, bx, by, thickness_pt, colour.clone());
         self.ops().push(Op::SetFillColor { col: colour });
         let half = head * 0.45;
-        self.polygon(&[(x2, y2), (bx - uy * half, by + ux * half), (bx + uy * half, by - ux * half)], PaintMode::Fill);
+        self.polygon(
+            &[
+                (x2, y2),
+                (bx - uy * half, by + ux * half),
+                (bx + uy * half, by - ux * half),
+            ],
+            PaintMode::Fill,
+        );
     }
 
     /// Finish: a footer on every page (left text, "page x of y" right) and the PDF bytes.
@@ -219,19 +277,37 @@ impl<'f> Canvas<'f> {
             let base = p.height_mm - y;
             let right = format!("page {} of {}", i + 1, n);
             let rw = font.width_mm(&right, size_pt);
-            for (x, t) in [(margin, footer_left.to_string()), (p.width_mm - margin - rw, right)] {
+            // Label sheets have no margin and no footer.
+            let footer = if size_pt > 0.5 {
+                vec![
+                    (margin, footer_left.to_string()),
+                    (p.width_mm - margin - rw, right),
+                ]
+            } else {
+                vec![]
+            };
+            for (x, t) in footer {
                 p.ops.extend([
                     Op::StartTextSection,
                     Op::SetFillColor { col: black() },
-                    Op::SetFont { font: PdfFontHandle::External(font_id.clone()), size: Pt(size_pt) },
-                    Op::SetTextCursor { pos: Point::new(Mm(x), Mm(base)) },
-                    Op::ShowText { items: vec![TextItem::Text(t)] },
+                    Op::SetFont {
+                        font: PdfFontHandle::External(font_id.clone()),
+                        size: Pt(size_pt),
+                    },
+                    Op::SetTextCursor {
+                        pos: Point::new(Mm(x), Mm(base)),
+                    },
+                    Op::ShowText {
+                        items: vec![TextItem::Text(t)],
+                    },
                     Op::EndTextSection,
                 ]);
             }
             pages.push(PdfPage::new(Mm(p.width_mm), Mm(p.height_mm), p.ops));
         }
         let mut warnings = Vec::new();
-        self.doc.with_pages(pages).save(&PdfSaveOptions::default(), &mut warnings)
+        self.doc
+            .with_pages(pages)
+            .save(&PdfSaveOptions::default(), &mut warnings)
     }
 }

@@ -16,7 +16,11 @@ pub enum SheetError {
         known: String,
     },
     #[error("{file}:{line}: {message}")]
-    Template { file: String, line: usize, message: String },
+    Template {
+        file: String,
+        line: usize,
+        message: String,
+    },
     #[error("cannot read template {path}: {source}")]
     TemplateIo {
         path: PathBuf,

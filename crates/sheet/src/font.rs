@@ -24,17 +24,27 @@ pub struct Font {
 impl Font {
     pub fn embedded() -> Result<Font> {
         let mut warnings = Vec::new();
-        let parsed = ParsedFont::from_bytes(DEJAVU_SANS_TTF, 0, &mut warnings)
-            .ok_or_else(|| SheetError::Font(format!("DejaVuSans.ttf did not parse: {warnings:?}")))?;
+        let parsed =
+            ParsedFont::from_bytes(DEJAVU_SANS_TTF, 0, &mut warnings).ok_or_else(|| {
+                SheetError::Font(format!("DejaVuSans.ttf did not parse: {warnings:?}"))
+            })?;
         let units = parsed.pdf_font_metrics.units_per_em.max(1) as f32;
         let mut advance_per_em = BTreeMap::new();
-        for c in (' '..='~').chain("±µ°·×→←≤≥ΔσλμαβγδεΣΛ₀₁₂₃₄₅₆₇₈₉⁰¹²³⁻–—…✓✗□éèàüöäß".chars()) {
-            if let Some(w) = parsed.lookup_glyph_index(c as u32).and_then(|g| parsed.get_glyph_width(g)) {
+        for c in (' '..='~').chain("±µ°·×→←≤≥ΔσλμαβγδεΣΛ₀₁₂₃₄₅₆₇₈₉⁰¹²³⁻–—…✓✗□éèàüöäß".chars())
+        {
+            if let Some(w) = parsed
+                .lookup_glyph_index(c as u32)
+                .and_then(|g| parsed.get_glyph_width(g))
+            {
                 advance_per_em.insert(c, w as f32 / units);
             }
         }
         let fallback_per_em = advance_per_em.get(&'0').copied().unwrap_or(0.6);
-        Ok(Font { parsed, advance_per_em, fallback_per_em })
+        Ok(Font {
+            parsed,
+            advance_per_em,
+            fallback_per_em,
+        })
     }
 
     /// Width of `text` set at `size_pt`, mm.
@@ -75,7 +85,11 @@ impl Font {
         let mut lines = Vec::new();
         let mut line = String::new();
         for word in text.split_whitespace() {
-            let candidate = if line.is_empty() { word.to_string() } else { format!("{line} {word}") };
+            let candidate = if line.is_empty() {
+                word.to_string()
+            } else {
+                format!("{line} {word}")
+            };
             if self.width_mm(&candidate, size_pt) <= width_mm || line.is_empty() {
                 line = candidate;
             } else {

@@ -19,13 +19,23 @@ pub fn label_id(batch: &str, step: &Step) -> String {
 
 fn concentration(step: &Step) -> String {
     match step.concentration_percent {
-        Some(p) => format!("{} {}", step.pigment.clone().unwrap_or_default(), percent(p / 100.0)),
-        None => step.fractions.iter().map(|(k, v)| format!("{k} {}", percent(*v))).collect::<Vec<_>>().join(", "),
+        Some(p) => format!(
+            "{} {}",
+            step.pigment.clone().unwrap_or_default(),
+            percent(p / 100.0)
+        ),
+        None => step
+            .fractions
+            .iter()
+            .map(|(k, v)| format!("{k} {}", percent(*v)))
+            .collect::<Vec<_>>()
+            .join(", "),
     }
 }
 
 fn draw_qr(c: &mut Canvas, text: &str, x: f32, y: f32, size: f32) -> Result<()> {
-    let code = QrCode::with_error_correction_level(text.as_bytes(), EcLevel::M).map_err(|_| SheetError::Qr(text.into()))?;
+    let code = QrCode::with_error_correction_level(text.as_bytes(), EcLevel::M)
+        .map_err(|_| SheetError::Qr(text.into()))?;
     let n = code.width();
     // A quiet zone of 2 modules on each side (enough for phone and bench scanners at this size).
     let module = size / (n as f32 + 4.0);
@@ -41,7 +51,13 @@ fn draw_qr(c: &mut Canvas, text: &str, x: f32, y: f32, size: f32) -> Result<()> 
                 }
                 let xx = x + (start as f32 + 2.0) * module;
                 let yy = y + (r as f32 + 2.0) * module;
-                c.fill_rect(xx, yy, (cidx - start) as f32 * module + 0.01, module + 0.01, black());
+                c.fill_rect(
+                    xx,
+                    yy,
+                    (cidx - start) as f32 * module + 0.01,
+                    module + 0.01,
+                    black(),
+                );
             } else {
                 cidx += 1;
             }
@@ -56,7 +72,12 @@ pub fn render_labels(plan: &Plan, tpl: &LabelTemplate, info: &SheetInfo) -> Resu
         return Err(SheetError::EmptyPlan);
     }
     let font = Font::embedded()?;
-    let mut c = Canvas::new(&format!("Labels – batch {}", info.batch), &font, tpl.paper(), 0.0);
+    let mut c = Canvas::new(
+        &format!("Labels – batch {}", info.batch),
+        &font,
+        tpl.paper(),
+        0.0,
+    );
     let per_page = (tpl.columns * tpl.rows) as usize;
     let fs = tpl.font_size_pt;
     let lh = fs * 0.3528 * 1.35;
@@ -69,22 +90,48 @@ pub fn render_labels(plan: &Plan, tpl: &LabelTemplate, info: &SheetInfo) -> Resu
         let x = tpl.left_mm + col as f32 * (tpl.label_width_mm + tpl.gap_x_mm);
         let y = tpl.top_mm + row as f32 * (tpl.label_height_mm + tpl.gap_y_mm);
         if tpl.outline {
-            c.rect(x, y, tpl.label_width_mm, tpl.label_height_mm, 0.3, grey(0.6));
+            c.rect(
+                x,
+                y,
+                tpl.label_width_mm,
+                tpl.label_height_mm,
+                0.3,
+                grey(0.6),
+            );
         }
         let id = label_id(&info.batch, step);
         let qr = tpl.qr_size_mm.min(tpl.label_height_mm - 2.0);
-        draw_qr(&mut c, &id, x + 1.0, y + (tpl.label_height_mm - qr) / 2.0, qr)?;
+        draw_qr(
+            &mut c,
+            &id,
+            x + 1.0,
+            y + (tpl.label_height_mm - qr) / 2.0,
+            qr,
+        )?;
         let tx = x + qr + 3.0;
         let tw = tpl.label_width_mm - qr - 5.0;
         let mut ty = y + 2.5 + lh;
         for f in &tpl.fields {
             let (size, text) = match f.get_ref().as_str() {
                 "label_id" => (fs + 2.0, id.clone()),
-                "contents" => (fs + 0.5, step.label.clone()),
+                "contents" => (
+                    fs + 0.5,
+                    match &step.pigment {
+                        Some(p) => format!("{p} dilution in base (part A)"),
+                        None => format!("{} (final mix)", step.label),
+                    },
+                ),
                 "concentration" => (fs, concentration(step)),
                 "mass" => (fs, format!("mass {}", grams(step.total_grams))),
                 "date" => (fs, format!("made {}", info.printed)),
-                "maker" => (fs, if info.maker.is_empty() { "by ____________".into() } else { format!("by {}", info.maker) }),
+                "maker" => (
+                    fs,
+                    if info.maker.is_empty() {
+                        "by ____________".into()
+                    } else {
+                        format!("by {}", info.maker)
+                    },
+                ),
                 "batch" => (fs, format!("batch {}", info.batch)),
                 "step" => (fs, format!("step {}", step.id)),
                 _ => continue,

@@ -54,7 +54,10 @@ fn rows<'a>(plan: &'a Plan, recorded: &'a [RecordedWeighing]) -> Vec<Row<'a>> {
                 add: plan.source_name(input),
                 target_g: input.grams,
                 // The last recording wins: a re-weighed addition replaces the first reading.
-                recorded: recorded.iter().rev().find(|w| w.step == step.id && w.input == i),
+                recorded: recorded
+                    .iter()
+                    .rev()
+                    .find(|w| w.step == step.id && w.input == i),
             });
         }
     }
@@ -75,17 +78,31 @@ pub fn render_protocol(plan: &Plan, tpl: &ProtocolTemplate, info: &SheetInfo) ->
 }
 
 /// The completed record: the protocol filled in from `recorded`.
-pub fn render_record(plan: &Plan, tpl: &ProtocolTemplate, info: &SheetInfo, recorded: &[RecordedWeighing]) -> Result<Vec<u8>> {
+pub fn render_record(
+    plan: &Plan,
+    tpl: &ProtocolTemplate,
+    info: &SheetInfo,
+    recorded: &[RecordedWeighing],
+) -> Result<Vec<u8>> {
     render(plan, tpl, info, Some(recorded))
 }
 
-fn render(plan: &Plan, tpl: &ProtocolTemplate, info: &SheetInfo, recorded: Option<&[RecordedWeighing]>) -> Result<Vec<u8>> {
+fn render(
+    plan: &Plan,
+    tpl: &ProtocolTemplate,
+    info: &SheetInfo,
+    recorded: Option<&[RecordedWeighing]>,
+) -> Result<Vec<u8>> {
     if plan.steps.is_empty() {
         return Err(SheetError::EmptyPlan);
     }
     let font = Font::embedded()?;
     let paper = info.paper.unwrap_or_else(|| tpl.paper());
-    let table = if recorded.is_some() { &tpl.record } else { &tpl.protocol };
+    let table = if recorded.is_some() {
+        &tpl.record
+    } else {
+        &tpl.protocol
+    };
     let title = format!("{} – batch {}", table.title, info.batch);
     let mut c = Canvas::new(&title, &font, paper, tpl.page.margin_mm);
     let fs = tpl.page.font_size_pt;
@@ -106,7 +123,14 @@ fn line_h(fs: f32) -> f32 {
     fs * 0.3528 * 1.45
 }
 
-fn header(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, info: &SheetInfo, title: &str, fs: f32) {
+fn header(
+    c: &mut Canvas,
+    plan: &Plan,
+    tpl: &ProtocolTemplate,
+    info: &SheetInfo,
+    title: &str,
+    fs: f32,
+) {
     let m = c.margin_mm;
     let w = c.content_width_mm();
     let mut x = m;
@@ -132,7 +156,10 @@ fn header(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, info: &SheetInfo,
             "weighings" => ("Weighings", plan.weighings.to_string()),
             "parts" => ("Final mixes", plan.parts.len().to_string()),
             "waste" => ("Surplus made", grams(plan.waste_grams)),
-            "balance" => ("Balance accuracy", format!("± {}", grams(plan.rules.balance_accuracy_g))),
+            "balance" => (
+                "Balance accuracy",
+                format!("± {}", grams(plan.rules.balance_accuracy_g)),
+            ),
             _ => continue,
         };
         items.push(format!("{k}: {v}"));
@@ -146,9 +173,23 @@ fn header(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, info: &SheetInfo,
     for (i, who) in ["Operator", "Checker"].iter().enumerate() {
         let x0 = m + i as f32 * half;
         c.text(x0, c.y_mm + 4.0, fs, &format!("{who}:"));
-        c.line(x0 + 16.0, c.y_mm + 4.5, x0 + half - 38.0, c.y_mm + 4.5, 0.5, black());
+        c.line(
+            x0 + 16.0,
+            c.y_mm + 4.5,
+            x0 + half - 38.0,
+            c.y_mm + 4.5,
+            0.5,
+            black(),
+        );
         c.text(x0 + half - 36.0, c.y_mm + 4.0, fs, "Date / sign:");
-        c.line(x0 + half - 17.0, c.y_mm + 4.5, x0 + half - 3.0, c.y_mm + 4.5, 0.5, black());
+        c.line(
+            x0 + half - 17.0,
+            c.y_mm + 4.5,
+            x0 + half - 3.0,
+            c.y_mm + 4.5,
+            0.5,
+            black(),
+        );
     }
     c.y_mm += 10.0;
 }
@@ -156,7 +197,14 @@ fn header(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, info: &SheetInfo,
 fn section(c: &mut Canvas, title: &str, fs: f32, first_block_mm: f32) {
     c.keep(7.0 + first_block_mm);
     c.text(c.margin_mm, c.y_mm + 4.0, fs + 2.5, title);
-    c.line(c.margin_mm, c.y_mm + 5.5, c.margin_mm + c.content_width_mm(), c.y_mm + 5.5, 0.8, black());
+    c.line(
+        c.margin_mm,
+        c.y_mm + 5.5,
+        c.margin_mm + c.content_width_mm(),
+        c.y_mm + 5.5,
+        0.8,
+        black(),
+    );
     c.y_mm += 8.0;
 }
 
@@ -166,14 +214,21 @@ fn record_summary(c: &mut Canvas, plan: &Plan, rec: &[RecordedWeighing], fs: f32
     let tol = tolerance_g(plan);
     let dev = all
         .iter()
-        .filter(|r| r.recorded.is_some_and(|w| (w.actual_g - r.target_g).abs() > tol))
+        .filter(|r| {
+            r.recorded
+                .is_some_and(|w| (w.actual_g - r.target_g).abs() > tol)
+        })
         .count();
     let reopt = rec.iter().filter(|w| w.reoptimised).count();
     let text = format!(
         "Recorded: {done} of {} weighings. Outside ± {}: {dev}. Re-optimisations: {reopt}.{}",
         all.len(),
         grams(tol),
-        if done < all.len() { " Rows marked NOT RECORDED were not weighed." } else { "" }
+        if done < all.len() {
+            " Rows marked NOT RECORDED were not weighed."
+        } else {
+            ""
+        }
     );
     for line in c.font.wrap(&text, fs + 0.5, c.content_width_mm()) {
         c.text(c.margin_mm, c.y_mm + 3.0, fs + 0.5, &line);
@@ -186,7 +241,11 @@ fn materials(c: &mut Canvas, plan: &Plan, info: &SheetInfo, fs: f32) {
     let rh = 6.5;
     section(c, "Materials to fetch", fs, 2.0 * rh);
     let m = c.margin_mm;
-    let cols = [(m, "Material"), (m + 70.0, "Lot / container"), (m + 160.0, "Amount")];
+    let cols = [
+        (m, "Material"),
+        (m + 70.0, "Lot / container"),
+        (m + 160.0, "Amount"),
+    ];
     let head = |c: &mut Canvas| {
         for (x, t) in cols {
             c.text(x + 1.0, c.y_mm + 4.0, fs, t);
@@ -235,13 +294,27 @@ fn materials(c: &mut Canvas, plan: &Plan, info: &SheetInfo, fs: f32) {
     c.y_mm += 4.0;
 }
 
-fn cell(c: &mut Canvas, col: &Column, x: f32, y_top: f32, rh: f32, row: &Row, plan: &Plan, fs: f32) {
+fn cell(
+    c: &mut Canvas,
+    col: &Column,
+    x: f32,
+    y_top: f32,
+    rh: f32,
+    row: &Row,
+    plan: &Plan,
+    fs: f32,
+) {
     let w = col.width_mm;
     let base = y_top + rh * 0.5 + fs * 0.3528 * 0.35;
     let tol = tolerance_g(plan);
+    // Shrink a cell's text (down to 75 %) before cutting it with an ellipsis.
     let left = |c: &mut Canvas, t: &str| {
-        let t = c.font.fit(t, fs, w - 2.0);
-        c.text(x + 1.0, base, fs, &t);
+        let mut size = fs;
+        while size > fs * 0.75 && c.font.width_mm(t, size) > w - 2.0 {
+            size -= 0.25;
+        }
+        let t = c.font.fit(t, size, w - 2.0);
+        c.text(x + 1.0, base, size, &t);
     };
     match col.field.get_ref().as_str() {
         "step" => {
@@ -251,7 +324,13 @@ fn cell(c: &mut Canvas, col: &Column, x: f32, y_top: f32, rh: f32, row: &Row, pl
         }
         "container" => {
             if row.first_of_step {
-                left(c, &row.step.label)
+                // The label is copied onto the container: shrink it rather than cut it.
+                let mut size = fs;
+                while size > fs * 0.7 && c.font.width_mm(&row.step.label, size) > w - 2.0 {
+                    size -= 0.25;
+                }
+                let t = c.font.fit(&row.step.label, size, w - 2.0);
+                c.text(x + 1.0, base, size, &t);
             } else if row.input == 1 {
                 let t = format!("{}, {}", kind_word(row.step), grams(row.step.total_grams));
                 let t = c.font.fit(&t, fs - 1.5, w - 2.0);
@@ -280,7 +359,12 @@ fn cell(c: &mut Canvas, col: &Column, x: f32, y_top: f32, rh: f32, row: &Row, pl
         "time" => {
             if let Some(r) = row.recorded {
                 // Show the time of day of an ISO timestamp; anything else as given.
-                let t = r.time.split(['T', ' ']).nth(1).map(|t| t.chars().take(5).collect()).unwrap_or_else(|| r.time.clone());
+                let t = r
+                    .time
+                    .split(['T', ' '])
+                    .nth(1)
+                    .map(|t| t.chars().take(5).collect())
+                    .unwrap_or_else(|| r.time.clone());
                 left(c, &t)
             }
         }
@@ -290,7 +374,11 @@ fn cell(c: &mut Canvas, col: &Column, x: f32, y_top: f32, rh: f32, row: &Row, pl
                 let d = r.actual_g - row.target_g;
                 let mut parts = Vec::new();
                 if d.abs() > tol {
-                    parts.push(format!("{} {:+.2} g", if d > 0.0 { "OVER" } else { "UNDER" }, d));
+                    parts.push(format!(
+                        "{} {:+.2} g",
+                        if d > 0.0 { "OVER" } else { "UNDER" },
+                        d
+                    ));
                 }
                 if r.reoptimised {
                     parts.push("re-optimised".into());
@@ -299,17 +387,31 @@ fn cell(c: &mut Canvas, col: &Column, x: f32, y_top: f32, rh: f32, row: &Row, pl
                     parts.push(n.clone());
                 }
                 let flagged = !parts.is_empty();
-                let t = if flagged { parts.join("; ") } else { "ok".into() };
-                let t = c.font.fit(&t, fs - 0.5, w - 2.0);
-                let col = if flagged { rgb(0.7, 0.0, 0.0) } else { grey(0.3) };
-                c.text_coloured(x + 1.0, base, fs - 0.5, &t, col);
+                let t = if flagged {
+                    parts.join("; ")
+                } else {
+                    "ok".into()
+                };
+                let t = c.font.fit(&t, fs - 1.0, w - 2.0);
+                let col = if flagged {
+                    rgb(0.7, 0.0, 0.0)
+                } else {
+                    grey(0.3)
+                };
+                c.text_coloured(x + 1.0, base, fs - 1.0, &t, col);
             }
         },
         _ => {}
     }
 }
 
-fn weighings(c: &mut Canvas, plan: &Plan, cols: &[Column], recorded: Option<&[RecordedWeighing]>, fs: f32) -> Result<()> {
+fn weighings(
+    c: &mut Canvas,
+    plan: &Plan,
+    cols: &[Column],
+    recorded: Option<&[RecordedWeighing]>,
+    fs: f32,
+) -> Result<()> {
     let total_w: f32 = cols.iter().map(|k| k.width_mm).sum();
     if total_w > c.content_width_mm() + 0.5 {
         return Err(SheetError::Layout(format!(
@@ -326,7 +428,10 @@ fn weighings(c: &mut Canvas, plan: &Plan, cols: &[Column], recorded: Option<&[Re
         let mut x = m;
         c.fill_rect(m, c.y_mm, total_w, hh, grey(0.88));
         for col in cols {
-            let numeric = matches!(col.field.get_ref().as_str(), "target_g" | "tolerance_g" | "actual_g");
+            let numeric = matches!(
+                col.field.get_ref().as_str(),
+                "target_g" | "tolerance_g" | "actual_g"
+            );
             let t = c.font.fit(&col.title, fs, col.width_mm - 2.0);
             if numeric {
                 c.text_right(x + col.width_mm - 1.0, c.y_mm + 4.2, fs, &t);
@@ -363,7 +468,11 @@ fn weighings(c: &mut Canvas, plan: &Plan, cols: &[Column], recorded: Option<&[Re
             x += col.width_mm;
         }
         let last_of_step = all.get(i + 1).is_none_or(|r| r.first_of_step);
-        let (t, g) = if last_of_step { (0.9, black()) } else { (0.2, grey(0.6)) };
+        let (t, g) = if last_of_step {
+            (0.9, black())
+        } else {
+            (0.2, grey(0.6))
+        };
         c.line(m, y + rh, m + total_w, y + rh, t, g);
         c.y_mm += rh;
         i += 1;
@@ -395,17 +504,31 @@ fn parts(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, fs: f32) {
         let block = 13.0 + (pigments.len() as f32 + 1.0) * lh + 3.0 * lh;
         c.keep(block);
         let y = c.y_mm;
-        c.text(m, y + 4.0, fs + 1.5, &format!("{} ({})", part.recipe, part.step));
+        c.text(
+            m,
+            y + 4.0,
+            fs + 1.5,
+            &format!("{} ({})", part.recipe, part.step),
+        );
         c.text_right(
             m + c.content_width_mm(),
             y + 4.0,
             fs,
-            &format!("{} × {} part, container “{}”", part.count, grams(part.part_mass_g), part.label),
+            &format!(
+                "{} × {} part, container “{}”",
+                part.count,
+                grams(part.part_mass_g),
+                part.label
+            ),
         );
         c.y_mm += 7.0;
         let xs = [m + 2.0, m + 70.0, m + 105.0, m + 140.0];
-        for (x, t) in xs.iter().zip(["Pigment", "Recipe", "Predicted", "Rel. error (±)"]) {
-            c.text_right(*x + if *x == xs[0] { 0.0 } else { 30.0 }, c.y_mm + 3.0, fs - 0.5, t);
+        c.text(xs[0], c.y_mm + 3.0, fs - 0.5, "Pigment");
+        for (x, t) in xs[1..]
+            .iter()
+            .zip(["Recipe", "Predicted", "Rel. error (±)"])
+        {
+            c.text_right(*x + 30.0, c.y_mm + 3.0, fs - 0.5, t);
         }
         c.line(m, c.y_mm + 4.2, m + 175.0, c.y_mm + 4.2, 0.3, grey(0.4));
         c.y_mm += lh + 0.8;
@@ -414,13 +537,33 @@ fn parts(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, fs: f32) {
             let pred = part.fractions.get(p).copied();
             let err = part.relative_error.get(p).copied();
             let yy = c.y_mm + 3.0;
-            let dropped = plan.dropped.iter().any(|d| &d.pigment == p && d.recipe == part.recipe);
+            let dropped = plan
+                .dropped
+                .iter()
+                .any(|d| &d.pigment == p && d.recipe == part.recipe);
             c.text(xs[0], yy, fs, p);
             c.text_right(xs[1] + 30.0, yy, fs, &percent(target));
-            c.text_right(xs[2] + 30.0, yy, fs, &pred.map(percent).unwrap_or_else(|| "dropped".into()));
-            c.text_right(xs[3] + 30.0, yy, fs, &err.map(|e| format!("{:.2} %", e * 100.0)).unwrap_or_else(|| "–".into()));
+            c.text_right(
+                xs[2] + 30.0,
+                yy,
+                fs,
+                &pred.map(percent).unwrap_or_else(|| "dropped".into()),
+            );
+            c.text_right(
+                xs[3] + 30.0,
+                yy,
+                fs,
+                &err.map(|e| format!("{:.2} %", e * 100.0))
+                    .unwrap_or_else(|| "–".into()),
+            );
             if dropped {
-                c.text_coloured(xs[3] + 33.0, yy, fs - 1.0, "below drop threshold", grey(0.35));
+                c.text_coloured(
+                    xs[3] + 33.0,
+                    yy,
+                    fs - 1.0,
+                    "below drop threshold",
+                    grey(0.35),
+                );
             }
             c.y_mm += lh;
         }
@@ -435,7 +578,14 @@ fn parts(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, fs: f32) {
             c.text(m + 2.0, c.y_mm + 3.0, fs - 0.5, &line);
             c.y_mm += lh;
         }
-        c.line(m, c.y_mm + 1.5, m + c.content_width_mm(), c.y_mm + 1.5, 0.3, grey(0.6));
+        c.line(
+            m,
+            c.y_mm + 1.5,
+            m + c.content_width_mm(),
+            c.y_mm + 1.5,
+            0.3,
+            grey(0.6),
+        );
         c.y_mm += 4.0;
     }
 }

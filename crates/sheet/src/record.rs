@@ -39,11 +39,19 @@ pub fn parse_recorded(json: &str, plan: &Plan) -> Result<Vec<RecordedWeighing>> 
         if w.input >= step.inputs.len() {
             return Err(SheetError::Record {
                 index: i,
-                message: format!("step {} has {} additions, input {} does not exist", w.step, step.inputs.len(), w.input),
+                message: format!(
+                    "step {} has {} additions, input {} does not exist",
+                    w.step,
+                    step.inputs.len(),
+                    w.input
+                ),
             });
         }
         if !w.actual_g.is_finite() || w.actual_g < 0.0 {
-            return Err(SheetError::Record { index: i, message: format!("actual_g {} is not a mass in grams", w.actual_g) });
+            return Err(SheetError::Record {
+                index: i,
+                message: format!("actual_g {} is not a mass in grams", w.actual_g),
+            });
         }
     }
     Ok(list)

@@ -17,13 +17,39 @@ pub const DEFAULT_LABELS_A4: &str = include_str!("../../../templates/labels-a4.t
 pub const DEFAULT_LABELS_LETTER: &str = include_str!("../../../templates/labels-letter.toml");
 
 /// Fields the protocol header may show.
-pub const HEADER_FIELDS: &[&str] = &["batch", "plan_date", "printed", "weighings", "parts", "waste", "balance"];
+pub const HEADER_FIELDS: &[&str] = &[
+    "batch",
+    "plan_date",
+    "printed",
+    "weighings",
+    "parts",
+    "waste",
+    "balance",
+];
 /// Columns the weighing table may have.
 pub const COLUMN_FIELDS: &[&str] = &[
-    "step", "container", "add", "target_g", "tolerance_g", "actual_g", "initials", "time", "operator", "deviation",
+    "step",
+    "container",
+    "add",
+    "target_g",
+    "tolerance_g",
+    "actual_g",
+    "initials",
+    "time",
+    "operator",
+    "deviation",
 ];
 /// Fields a container label may show.
-pub const LABEL_FIELDS: &[&str] = &["label_id", "contents", "concentration", "mass", "date", "maker", "batch", "step"];
+pub const LABEL_FIELDS: &[&str] = &[
+    "label_id",
+    "contents",
+    "concentration",
+    "mass",
+    "date",
+    "maker",
+    "batch",
+    "step",
+];
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -118,7 +144,11 @@ pub struct LabelTemplate {
 }
 
 fn line_of(src: &str, offset: usize) -> usize {
-    src[..offset.min(src.len())].bytes().filter(|&b| b == b'\n').count() + 1
+    src[..offset.min(src.len())]
+        .bytes()
+        .filter(|&b| b == b'\n')
+        .count()
+        + 1
 }
 
 fn parse_toml<T: for<'de> Deserialize<'de>>(src: &str, file: &str) -> Result<T> {
@@ -164,16 +194,38 @@ impl ProtocolTemplate {
         let mut t: ProtocolTemplate = parse_toml(src, file)?;
         t.file = file.to_string();
         t.paper = Some(check_paper(src, file, &t.page.paper)?);
-        check_fields(src, file, "[header] fields", &t.header.fields, HEADER_FIELDS)?;
-        check_fields(src, file, "[protocol] columns", t.protocol.columns.iter().map(|c| &c.field), COLUMN_FIELDS)?;
-        check_fields(src, file, "[record] columns", t.record.columns.iter().map(|c| &c.field), COLUMN_FIELDS)?;
+        check_fields(
+            src,
+            file,
+            "[header] fields",
+            &t.header.fields,
+            HEADER_FIELDS,
+        )?;
+        check_fields(
+            src,
+            file,
+            "[protocol] columns",
+            t.protocol.columns.iter().map(|c| &c.field),
+            COLUMN_FIELDS,
+        )?;
+        check_fields(
+            src,
+            file,
+            "[record] columns",
+            t.record.columns.iter().map(|c| &c.field),
+            COLUMN_FIELDS,
+        )?;
         Ok(t)
     }
     pub fn builtin() -> ProtocolTemplate {
-        ProtocolTemplate::parse(DEFAULT_PROTOCOL, "templates/protocol.toml").expect("the built-in protocol template is valid")
+        ProtocolTemplate::parse(DEFAULT_PROTOCOL, "templates/protocol.toml")
+            .expect("the built-in protocol template is valid")
     }
     pub fn load(path: &Path) -> Result<ProtocolTemplate> {
-        let src = std::fs::read_to_string(path).map_err(|source| SheetError::TemplateIo { path: path.to_path_buf(), source })?;
+        let src = std::fs::read_to_string(path).map_err(|source| SheetError::TemplateIo {
+            path: path.to_path_buf(),
+            source,
+        })?;
         ProtocolTemplate::parse(&src, &path.display().to_string())
     }
     pub fn paper(&self) -> Paper {
@@ -188,11 +240,17 @@ impl LabelTemplate {
         t.paper_size = Some(check_paper(src, file, &t.paper)?);
         check_fields(src, file, "fields", &t.fields, LABEL_FIELDS)?;
         if t.columns == 0 || t.rows == 0 {
-            return Err(SheetError::Template { file: file.into(), line: 1, message: "columns and rows must be at least 1".into() });
+            return Err(SheetError::Template {
+                file: file.into(),
+                line: 1,
+                message: "columns and rows must be at least 1".into(),
+            });
         }
         let (w, h) = t.paper().size_mm();
-        let right = t.left_mm + t.columns as f32 * t.label_width_mm + (t.columns - 1) as f32 * t.gap_x_mm;
-        let bottom = t.top_mm + t.rows as f32 * t.label_height_mm + (t.rows - 1) as f32 * t.gap_y_mm;
+        let right =
+            t.left_mm + t.columns as f32 * t.label_width_mm + (t.columns - 1) as f32 * t.gap_x_mm;
+        let bottom =
+            t.top_mm + t.rows as f32 * t.label_height_mm + (t.rows - 1) as f32 * t.gap_y_mm;
         if right > w + 0.5 || bottom > h + 0.5 {
             return Err(SheetError::Template {
                 file: file.into(),
@@ -205,12 +263,17 @@ impl LabelTemplate {
     pub fn builtin(paper: Paper) -> LabelTemplate {
         match paper {
             Paper::A4 => LabelTemplate::parse(DEFAULT_LABELS_A4, "templates/labels-a4.toml"),
-            Paper::Letter => LabelTemplate::parse(DEFAULT_LABELS_LETTER, "templates/labels-letter.toml"),
+            Paper::Letter => {
+                LabelTemplate::parse(DEFAULT_LABELS_LETTER, "templates/labels-letter.toml")
+            }
         }
         .expect("the built-in label templates are valid")
     }
     pub fn load(path: &Path) -> Result<LabelTemplate> {
-        let src = std::fs::read_to_string(path).map_err(|source| SheetError::TemplateIo { path: path.to_path_buf(), source })?;
+        let src = std::fs::read_to_string(path).map_err(|source| SheetError::TemplateIo {
+            path: path.to_path_buf(),
+            source,
+        })?;
         LabelTemplate::parse(&src, &path.display().to_string())
     }
     pub fn paper(&self) -> Paper {

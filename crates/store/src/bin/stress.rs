@@ -114,7 +114,10 @@ fn take(db: &str, label: &str, grams: f64) -> Result<(), StoreError> {
         }
     }
     let pause = std::time::Duration::from_millis(
-        std::env::var("STRESS_PAUSE_MS").ok().and_then(|s| s.parse().ok()).unwrap_or(0),
+        std::env::var("STRESS_PAUSE_MS")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(0),
     );
     let out = std::io::stdout();
     let (mut n, mut stale) = (0, 0);

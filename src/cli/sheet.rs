@@ -1,0 +1,201 @@
+//! `tintlab sheet`: printed mixing protocols, completed records and container labels (issue 9)
+//! from a plan JSON (`tintlab plan --out`). Lot numbers come from the lab database when the
+//! global `--db LAB` is given.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context as _, Result};
+use clap::{Args, Subcommand};
+use tintlab_dilution::Plan;
+use tintlab_sheet::{LabelTemplate, Paper, ProtocolTemplate, SheetInfo};
+
+use super::Context;
+
+#[derive(Debug, Args)]
+pub struct SheetArgs {
+    #[command(subcommand)]
+    pub command: SheetCommand,
+}
+
+#[derive(Debug, Args)]
+pub struct Common {
+    /// The plan JSON written by `tintlab plan --out`.
+    #[arg(value_name = "PLAN")]
+    pub plan: PathBuf,
+    /// Where to write the PDF.
+    #[arg(long, value_name = "FILE.pdf")]
+    pub out: PathBuf,
+    /// Layout template (TOML; default: the built-in copy of templates/protocol.toml or
+    /// templates/labels-a4.toml / labels-letter.toml).
+    #[arg(long, value_name = "FILE.toml")]
+    pub template: Option<PathBuf>,
+    /// Paper size, a4 or letter (default: the template's).
+    #[arg(long, value_name = "SIZE")]
+    pub paper: Option<String>,
+    /// Batch id printed in the header and in every label id (default: the plan file's name).
+    #[arg(long, value_name = "ID")]
+    pub batch: Option<String>,
+    /// Plan date, YYYY-MM-DD (default: the plan file's modification date).
+    #[arg(long, value_name = "DATE")]
+    pub date: Option<String>,
+    /// Who makes the containers (printed on labels; blank line if not given).
+    #[arg(long, value_name = "NAME")]
+    pub maker: Option<String>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum SheetCommand {
+    /// The mixing protocol to work from (lots from the global --db LAB when given).
+    Protocol(Common),
+    /// The completed record, filled in from recorded weighings.
+    Record {
+        #[command(flatten)]
+        common: Common,
+        /// Recorded weighings: a JSON list of {"step", "input", "actual_g", "time", "operator",
+        /// "reoptimised", "note"} (the bench writes it).
+        #[arg(long, value_name = "WEIGHINGS.json")]
+        weighings: Option<PathBuf>,
+    },
+    /// A sheet of container labels with a QR code of each label id.
+    Labels(Common),
+}
+
+fn read_plan(path: &Path) -> Result<Plan> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read the plan {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a plan JSON (make one with `tintlab plan RECIPES --out PLAN.json`)",
+            path.display()
+        )
+    })
+}
+
+fn info(c: &Common) -> Result<SheetInfo> {
+    let batch = match &c.batch {
+        Some(b) => b.clone(),
+        None => c
+            .plan
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "batch".into()),
+    };
+    let plan_date = match &c.date {
+        Some(d) => d.clone(),
+        None => std::fs::metadata(&c.plan)
+            .and_then(|m| m.modified())
+            .map(|t| {
+                chrono::DateTime::<chrono::Utc>::from(t)
+                    .format("%Y-%m-%d")
+                    .to_string()
+            })
+            .unwrap_or_default(),
+    };
+    let paper = c.paper.as_deref().map(Paper::parse).transpose()?;
+    Ok(SheetInfo {
+        batch,
+        plan_date,
+        printed: chrono::Utc::now().format("%Y-%m-%d").to_string(),
+        maker: c.maker.clone().unwrap_or_default(),
+        lots: BTreeMap::new(),
+        lots_note: None,
+        paper,
+    })
+}
+
+fn protocol_template(c: &Common) -> Result<ProtocolTemplate> {
+    Ok(match &c.template {
+        Some(p) => ProtocolTemplate::load(p)?,
+        None => ProtocolTemplate::builtin(),
+    })
+}
+
+/// Lots (base, catalyst) and master-batch containers from the lab, per plan material id.
+fn lots_from_db(plan: &Plan, db: &Path) -> Result<BTreeMap<String, Vec<String>>> {
+    use tintlab_store::{ContainerKind, ContainerState, MaterialKind, Store};
+    let store = Store::open(db)
+        .with_context(|| format!("cannot open the lab database {}", db.display()))?;
+    let today = chrono::Utc::now().date_naive();
+    let lots = store.lots()?;
+    let containers = store.containers()?;
+    let mut out = BTreeMap::new();
+    for m in &plan.materials {
+        let found: Vec<String> = if m.id == "base" || m.id == "catalyst" {
+            let kind = if m.id == "base" {
+                MaterialKind::BaseA
+            } else {
+                MaterialKind::CatalystB
+            };
+            lots.iter()
+                .filter(|l| l.material_kind == kind && !l.is_expired_on(today))
+                .map(|l| format!("{} lot {}", l.material, l.lot_number))
+                .collect()
+        } else if let Some(pig) = m.id.strip_prefix("master:") {
+            containers
+                .iter()
+                .filter(|c| c.kind == ContainerKind::MasterBatch && c.state == ContainerState::Open)
+                .filter(|c| c.pigment_fractions().contains_key(pig))
+                .map(|c| format!("{} ({:.2} g)", c.label, c.mass_g))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        out.insert(m.id.clone(), found);
+    }
+    Ok(out)
+}
+
+pub fn run(args: &SheetArgs, ctx: &Context) -> Result<()> {
+    let (common, pdf) = match &args.command {
+        SheetCommand::Protocol(c) => {
+            let plan = read_plan(&c.plan)?;
+            let tpl = protocol_template(c)?;
+            let mut info = info(c)?;
+            if ctx.db_explicit {
+                info.lots = lots_from_db(&plan, &ctx.db)?;
+                if info.lots.values().any(|l| l.is_empty()) {
+                    info.lots_note = Some(format!(
+                        "Blank lot fields: {} has no open lot or master batch for that material.",
+                        ctx.db.display()
+                    ));
+                }
+            } else {
+                info.lots_note = Some("Lot fields are blank: no lab database given (pass --db LAB to print the lots on the shelf).".into());
+            }
+            (c, tintlab_sheet::render_protocol(&plan, &tpl, &info)?)
+        }
+        SheetCommand::Record {
+            common: c,
+            weighings,
+        } => {
+            let plan = read_plan(&c.plan)?;
+            let tpl = protocol_template(c)?;
+            let info = info(c)?;
+            let recorded = match weighings {
+                Some(p) => {
+                    let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+                    tintlab_sheet::parse_recorded(&text, &plan).with_context(|| format!("in {}", p.display()))?
+                }
+                None => bail!("no recorded weighings: pass --weighings WEIGHINGS.json (a JSON list of {{\"step\", \"input\", \"actual_g\", \"time\", \"operator\"}})"),
+            };
+            (
+                c,
+                tintlab_sheet::render_record(&plan, &tpl, &info, &recorded)?,
+            )
+        }
+        SheetCommand::Labels(c) => {
+            let plan = read_plan(&c.plan)?;
+            let info = info(c)?;
+            let tpl = match &c.template {
+                Some(p) => LabelTemplate::load(p)?,
+                None => LabelTemplate::builtin(info.paper.unwrap_or(Paper::A4)),
+            };
+            (c, tintlab_sheet::render_labels(&plan, &tpl, &info)?)
+        }
+    };
+    std::fs::write(&common.out, &pdf)
+        .with_context(|| format!("cannot write {}", common.out.display()))?;
+    println!("wrote {} ({} bytes)", common.out.display(), pdf.len());
+    Ok(())
+}
