@@ -6,7 +6,7 @@ use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::Style;
 use ratatui::symbols::Marker;
 use ratatui::text::Line;
-use ratatui::widgets::{Axis, Chart, Dataset, GraphType, List, ListItem, ListState, Paragraph};
+use ratatui::widgets::{Axis, Chart, Dataset, GraphType, Paragraph};
 use ratatui::Frame;
 use tintlab_model::BANDS;
 
@@ -27,23 +27,7 @@ pub fn fit_indices(r_mm: &[f64], r0: f64, r1: f64, shift: (i32, i32)) -> (usize,
 }
 
 pub fn render(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
-    let [left, right] =
-        Layout::horizontal([Constraint::Length(38), Constraint::Min(30)]).areas(area);
-    let items: Vec<ListItem> = app
-        .lab
-        .targets
-        .iter()
-        .map(|m| ListItem::new(m.name.clone()))
-        .collect();
-    let mut state =
-        ListState::default().with_selected((!items.is_empty()).then_some(app.meas_selected));
-    f.render_stateful_widget(
-        List::new(items)
-            .block(panel("Measurements"))
-            .highlight_style(theme.selected()),
-        left,
-        &mut state,
-    );
+    let right = super::target_list(f, area, app, app.meas_selected, "Measurements", theme);
     let Some(m) = app.lab.targets.get(app.meas_selected) else {
         f.render_widget(
             Paragraph::new("No measurements in this lab.").block(panel("Profile")),

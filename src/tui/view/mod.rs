@@ -246,6 +246,37 @@ fn render_help(f: &mut Frame, area: Rect, app: &App) {
     );
 }
 
+/// The targets list on the left of the Measurements and Targets screens, with the selected row
+/// highlighted. Returns the area to its right for the details.
+pub fn target_list(
+    f: &mut ratatui::Frame,
+    area: ratatui::layout::Rect,
+    app: &crate::tui::app::App,
+    selected: usize,
+    title: &str,
+    theme: Theme,
+) -> ratatui::layout::Rect {
+    use ratatui::layout::{Constraint, Layout};
+    use ratatui::widgets::{List, ListItem, ListState};
+    let [left, right] =
+        Layout::horizontal([Constraint::Length(38), Constraint::Min(30)]).areas(area);
+    let items: Vec<ListItem> = app
+        .lab
+        .targets
+        .iter()
+        .map(|m| ListItem::new(m.name.clone()))
+        .collect();
+    let mut state = ListState::default().with_selected((!items.is_empty()).then_some(selected));
+    f.render_stateful_widget(
+        List::new(items)
+            .block(panel(title))
+            .highlight_style(theme.selected()),
+        left,
+        &mut state,
+    );
+    right
+}
+
 /// A bordered block with a title.
 pub fn panel<'a>(title: impl AsRef<str>) -> Block<'a> {
     Block::default()

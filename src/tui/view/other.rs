@@ -3,7 +3,7 @@
 use ratatui::layout::{Constraint, Layout, Rect};
 use ratatui::style::Style;
 use ratatui::text::Line;
-use ratatui::widgets::{List, ListItem, ListState, Paragraph, Row, Table, Wrap};
+use ratatui::widgets::{Paragraph, Row, Table, Wrap};
 use ratatui::Frame;
 use tintlab_model::BANDS;
 
@@ -80,22 +80,13 @@ fn coefficient(v: f64) -> String {
 }
 
 pub fn targets(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
-    let [left, right] =
-        Layout::horizontal([Constraint::Length(38), Constraint::Min(30)]).areas(area);
-    let items: Vec<ListItem> = app
-        .lab
-        .targets
-        .iter()
-        .map(|m| ListItem::new(m.name.clone()))
-        .collect();
-    let mut state =
-        ListState::default().with_selected((!items.is_empty()).then_some(app.target_selected));
-    f.render_stateful_widget(
-        List::new(items)
-            .block(panel("Targets (r: recipe)"))
-            .highlight_style(theme.selected()),
-        left,
-        &mut state,
+    let right = super::target_list(
+        f,
+        area,
+        app,
+        app.target_selected,
+        "Targets (r: recipe)",
+        theme,
     );
     let Some(m) = app.lab.targets.get(app.target_selected) else {
         f.render_widget(
