@@ -24,7 +24,9 @@ fn well_formed(p: ProtocolKind, line: &[u8]) -> bool {
     let num = r"[0-9]+(\.[0-9]*)?";
     match p {
         ProtocolKind::MtSics => Regex::new(&format!(
-            r"^(S|SI|SIR|T|TI) [SD] +-?{num} +[A-Za-z/%]{{1,5}} *$"
+            // The sign sits inside the value field; the parser accepts an explicit '+' (it is
+            // unambiguous), so the grammar does too.
+            r"^(S|SI|SIR|T|TI) [SD] +[+\-]?{num} +[A-Za-z/%]{{1,5}} *$"
         ))
         .unwrap()
         .is_match(t),
