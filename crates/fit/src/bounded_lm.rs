@@ -126,7 +126,8 @@ pub struct SolverOptions {
     pub ftol: f64,
     /// Stop when a step moves x by less than this fraction of |x| (+ xtol).
     pub xtol: f64,
-    /// Stop when the projected gradient's infinity norm (scaled) is below this.
+    /// Stop when the projected gradient's infinity norm (scaled) is below this (box constraints
+    /// only; with a total cap the QP step's length is the test).
     pub gtol: f64,
 }
 
@@ -198,32 +199,37 @@ pub fn solve(
             break;
         }
         let lam = *lambda.get_or_insert(1e-3);
-        // Active set: at a bound with the descent direction (-g) pointing outward.
-        let free: Vec<usize> = (0..n)
+        // Converged when no coordinate can move: each one at a bound that its gradient pushes
+        // against (the QP step below covers the cap's coupling).
+        let stuck = (0..n).all(|i| {
+            let at_lo = x[i] <= constraints.lower[i];
+            let at_hi = x[i] >= constraints.upper[i];
+            (at_lo && g[i] >= 0.0) || (at_hi && g[i] <= 0.0) || (at_lo && at_hi) || g[i] == 0.0
+        });
+        // Box constraints only: the scaled projected gradient is the KKT residual.
+        let pg = (0..n)
             .filter(|&i| {
-                let at_lo = x[i] <= constraints.lower[i] + tol_of(i, &x);
-                let at_hi = x[i] >= constraints.upper[i] - tol_of(i, &x);
-                !((at_lo && g[i] > 0.0) || (at_hi && g[i] < 0.0) || (at_lo && at_hi))
+                !((x[i] <= constraints.lower[i] && g[i] > 0.0)
+                    || (x[i] >= constraints.upper[i] && g[i] < 0.0))
             })
-            .collect();
-        // Projected-gradient convergence test (scaled by sqrt(diag H)).
-        let pg = free
-            .iter()
-            .map(|&i| (g[i] / h[(i, i)].max(1e-300 * max_diag).sqrt()).abs())
+            .map(|i| (g[i] / h[(i, i)].max(1e-300 * max_diag).sqrt()).abs())
             .fold(0.0, f64::max);
-        if free.is_empty() || pg <= opts.gtol * (1.0 + (2.0 * cost).sqrt()) {
+        if stuck
+            || (constraints.total.is_none() && pg <= opts.gtol * (1.0 + (2.0 * cost).sqrt()))
+        {
             converged = true;
             break;
         }
         let mut lambda_now = lam;
         for _attempt in 0..30 {
             let Some((step, cap_now)) =
-                constrained_step(&h, &g, &x, constraints, &free, lambda_now, max_diag)
+                constrained_step(&h, &g, &x, constraints, lambda_now, max_diag)
             else {
                 lambda_now *= 10.0;
                 continue;
             };
             cap_active = cap_now;
+            // The QP keeps x + step feasible up to rounding; the projection removes the rounding.
             let trial = constraints.project(&(&x + &step));
             let actual_step = &trial - &x;
             if actual_step.norm() <= opts.xtol * (x.norm() + opts.xtol) {
@@ -288,97 +294,185 @@ pub fn solve(
     })
 }
 
-/// The damped step with the active set refined inside it: parameters at a bound that the step
-/// would push outward are fixed and the step solved again (a primal active-set iteration), and
-/// the total cap is taken as an equality when it is tight and the step would exceed it.
+/// The damped step as an exact convex QP over the feasible set:
+/// minimise g.s + 1/2 s^T (H + lambda D) s subject to lower <= x + s <= upper and the total cap,
+/// D = diag(H) floored (More's scaling). Solved by a primal active-set method (Nocedal & Wright,
+/// *Numerical Optimization*, 2nd ed., algorithm 16.3) started from s = 0, which is feasible.
+///
+/// Why exact rather than "solve unconstrained, then project": the projection of a scaled
+/// Newton step onto the capped simplex need not be a descent direction, and a heuristic active
+/// set that fixes coordinates by the sign of the step can stop on a face of the cap where a
+/// zero pigment should enter (property test `capped_nnls_matches_face_enumeration`). The QP's
+/// step is zero exactly when x satisfies the KKT conditions, so "no step" means "optimal".
+/// Returns the step and whether the cap is in the final working set.
 fn constrained_step(
     h: &DMatrix<f64>,
     g: &DVector<f64>,
     x: &DVector<f64>,
     constraints: &Constraints,
-    free0: &[usize],
     lambda: f64,
     max_diag: f64,
 ) -> Option<(DVector<f64>, bool)> {
-    let mut free = free0.to_vec();
-    let tol = |i: usize| 1e-12 * (1.0 + x[i].abs());
-    for _ in 0..=x.len() {
-        if free.is_empty() {
-            return Some((DVector::zeros(x.len()), false));
+    let n = x.len();
+    let mut b = h.clone();
+    for i in 0..n {
+        b[(i, i)] += lambda * h[(i, i)].max(1e-10 * max_diag);
+    }
+    let in_cap: Vec<bool> = (0..n)
+        .map(|i| {
+            constraints
+                .total
+                .as_ref()
+                .is_some_and(|c| c.indices.contains(&i))
+        })
+        .collect();
+    let cap_max = constraints.total.as_ref().map(|c| c.max);
+    // Working set: Bound::Lower / Bound::Upper per coordinate, and whether the cap is in it.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Fix {
+        Free,
+        Lower,
+        Upper,
+    }
+    let mut y = x.clone();
+    let mut fix: Vec<Fix> = (0..n)
+        .map(|i| {
+            if y[i] <= constraints.lower[i] {
+                Fix::Lower
+            } else if y[i] >= constraints.upper[i] {
+                Fix::Upper
+            } else {
+                Fix::Free
+            }
+        })
+        .collect();
+    let cap_sum = |y: &DVector<f64>| -> f64 { (0..n).filter(|&i| in_cap[i]).map(|i| y[i]).sum() };
+    let cap_tight = |y: &DVector<f64>| cap_max.is_some_and(|m| cap_sum(y) >= m * (1.0 - 1e-12));
+    let mut cap_on = cap_tight(&y);
+    for _ in 0..(10 * n + 20) {
+        let free: Vec<usize> = (0..n).filter(|&i| fix[i] == Fix::Free).collect();
+        let capped_free = free.iter().any(|&i| in_cap[i]);
+        // With every capped coordinate fixed, the cap is implied by the bounds: drop it.
+        if cap_on && !capped_free {
+            cap_on = false;
         }
-        let mut step = solve_free(h, g, &free, lambda, max_diag, None)?;
-        let mut cap_eq = false;
-        if let Some(cap) = &constraints.total {
-            let sum_now: f64 = cap.indices.iter().map(|&i| x[i]).sum();
-            let sum_step: f64 = cap.indices.iter().map(|&i| step[i]).sum();
-            if sum_now >= cap.max * (1.0 - 1e-9) && sum_step > 0.0 {
-                let capped_free: Vec<usize> = free
-                    .iter()
-                    .copied()
-                    .filter(|i| cap.indices.contains(i))
-                    .collect();
-                if !capped_free.is_empty() {
-                    step = solve_free(h, g, &free, lambda, max_diag, Some(&capped_free))?;
-                    cap_eq = true;
+        // Gradient of the QP at y: g + B (y - x).
+        let grad = g + &b * (&y - x);
+        let (p, mu) = solve_eqp(&b, &grad, &free, cap_on.then_some(&in_cap))?;
+        let p_norm = p.amax();
+        let y_norm = y.amax().max(1.0);
+        if p_norm <= 1e-14 * y_norm {
+            // Stationary on the working set: check the multipliers (KKT sign conditions).
+            let mut worst: Option<(f64, Option<usize>)> = None;
+            for i in 0..n {
+                let gi = grad[i] + if cap_on && in_cap[i] { mu } else { 0.0 };
+                let nu = match fix[i] {
+                    Fix::Lower => gi,
+                    Fix::Upper => -gi,
+                    Fix::Free => continue,
+                };
+                if nu < worst.map_or(0.0, |w| w.0) {
+                    worst = Some((nu, Some(i)));
+                }
+            }
+            if cap_on && mu < worst.map_or(0.0, |w| w.0) {
+                worst = Some((mu, None));
+            }
+            match worst {
+                None => return Some((&y - x, cap_on)),
+                Some((nu, _)) if nu > -1e-14 * (1.0 + grad.amax()) => {
+                    return Some((&y - x, cap_on))
+                }
+                Some((_, Some(i))) => fix[i] = Fix::Free,
+                Some((_, None)) => cap_on = false,
+            }
+            continue;
+        }
+        // Longest feasible fraction of p, and the constraint that blocks it.
+        let mut alpha = 1.0;
+        let mut block: Option<(usize, Fix)> = None;
+        let mut block_cap = false;
+        for &i in &free {
+            if p[i] < 0.0 && constraints.lower[i].is_finite() {
+                let a = (constraints.lower[i] - y[i]) / p[i];
+                if a < alpha {
+                    alpha = a.max(0.0);
+                    block = Some((i, Fix::Lower));
+                }
+            } else if p[i] > 0.0 && constraints.upper[i].is_finite() {
+                let a = (constraints.upper[i] - y[i]) / p[i];
+                if a < alpha {
+                    alpha = a.max(0.0);
+                    block = Some((i, Fix::Upper));
                 }
             }
         }
-        let outward: Vec<usize> = free
-            .iter()
-            .copied()
-            .filter(|&i| {
-                (x[i] <= constraints.lower[i] + tol(i) && step[i] < 0.0)
-                    || (x[i] >= constraints.upper[i] - tol(i) && step[i] > 0.0)
-            })
-            .collect();
-        if outward.is_empty() {
-            return Some((step, cap_eq));
+        if let (Some(m), false) = (cap_max, cap_on) {
+            let dp: f64 = (0..n).filter(|&i| in_cap[i]).map(|i| p[i]).sum();
+            if dp > 0.0 {
+                let a = ((m - cap_sum(&y)) / dp).max(0.0);
+                if a < alpha {
+                    alpha = a;
+                    block = None;
+                    block_cap = true;
+                }
+            }
         }
-        free.retain(|i| !outward.contains(i));
+        y += alpha * &p;
+        if let Some((i, side)) = block {
+            y[i] = if side == Fix::Lower {
+                constraints.lower[i]
+            } else {
+                constraints.upper[i]
+            };
+            fix[i] = side;
+        } else if block_cap {
+            cap_on = true;
+        }
     }
-    None
+    // The iteration limit guards against cycling on degenerate vertices; the point reached is
+    // feasible and no worse than s = 0, so it is still a usable step.
+    Some((&y - x, cap_on))
 }
 
-/// Damped Gauss-Newton step on the free parameters (others zero):
-/// (H_ff + lambda D_ff) s_f = -g_f, D = diag(H) floored (More's scaling); with `equal_sum`, also
-/// sum of s over those indices = 0 (KKT system with one multiplier).
-fn solve_free(
-    h: &DMatrix<f64>,
-    g: &DVector<f64>,
+/// Equality-constrained QP on the free coordinates: minimise grad.p + 1/2 p^T B p with p = 0
+/// off `free` and, when `cap` is given, sum of p over the capped free coordinates = 0. Returns
+/// p and the cap's multiplier (0 without the cap).
+fn solve_eqp(
+    b: &DMatrix<f64>,
+    grad: &DVector<f64>,
     free: &[usize],
-    lambda: f64,
-    max_diag: f64,
-    equal_sum: Option<&[usize]>,
-) -> Option<DVector<f64>> {
+    cap: Option<&Vec<bool>>,
+) -> Option<(DVector<f64>, f64)> {
+    let n = grad.len();
     let m = free.len();
-    let extra = usize::from(equal_sum.is_some());
-    let mut a = DMatrix::<f64>::zeros(m + extra, m + extra);
-    let mut b = DVector::<f64>::zeros(m + extra);
+    if m == 0 {
+        return Some((DVector::zeros(n), 0.0));
+    }
+    let extra = usize::from(cap.is_some());
+    let mut k = DMatrix::<f64>::zeros(m + extra, m + extra);
+    let mut rhs = DVector::<f64>::zeros(m + extra);
     for (p, &i) in free.iter().enumerate() {
         for (q, &j) in free.iter().enumerate() {
-            a[(p, q)] = h[(i, j)];
+            k[(p, q)] = b[(i, j)];
         }
-        let d = h[(i, i)].max(1e-10 * max_diag);
-        a[(p, p)] += lambda * d;
-        b[p] = -g[i];
-    }
-    if let Some(sub) = equal_sum {
-        for (p, i) in free.iter().enumerate() {
-            if sub.contains(i) {
-                a[(p, m)] = 1.0;
-                a[(m, p)] = 1.0;
+        rhs[p] = -grad[i];
+        if let Some(c) = cap {
+            if c[i] {
+                k[(p, m)] = 1.0;
+                k[(m, p)] = 1.0;
             }
         }
     }
-    let sol = a.lu().solve(&b)?;
+    let sol = k.lu().solve(&rhs)?;
     if sol.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    let mut step = DVector::<f64>::zeros(g.len());
+    let mut step = DVector::<f64>::zeros(n);
     for (p, &i) in free.iter().enumerate() {
         step[i] = sol[p];
     }
-    Some(step)
+    Some((step, if extra == 1 { sol[m] } else { 0.0 }))
 }
 
 /// Finite-difference Jacobian of `residuals` (forward differences with relative steps), for
