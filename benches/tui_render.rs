@@ -40,14 +40,15 @@ fn bench(c: &mut Criterion) {
         stable: true,
         raw: "S S 9.98 g".into(),
     }));
+    // The Pigments quality and the Measurements fit are computed on workers: let them finish so
+    // the frames draw the full tables and the model curve.
+    for screen in [Screen::Pigments, Screen::Measurements] {
+        s.dispatch(Action::Goto(screen));
+        s.pump();
+        s.wait_lab(std::time::Duration::from_secs(120));
+    }
     let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
-    for screen in [
-        Screen::Today,
-        Screen::Inventory,
-        Screen::Measurements,
-        Screen::Plan,
-        Screen::Bench,
-    ] {
+    for screen in Screen::ALL {
         s.dispatch(Action::Goto(screen));
         c.bench_function(&format!("frame 120x40: {}", screen.title()), |b| {
             b.iter(|| {

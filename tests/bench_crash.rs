@@ -82,8 +82,8 @@ fn killed_runs_resume_without_loss_or_duplicates() {
     let mut grams = vec![Vec::new(); plan.steps.len()];
     for (i, s) in plan.steps.iter().enumerate() {
         for _ in &s.inputs {
-            assert_eq!(rec[k].0, s.id, "weighing {k} out of order");
-            grams[i].push(rec[k].1);
+            assert_eq!(rec[k].step_id, s.id, "weighing {k} out of order");
+            grams[i].push(rec[k].grams);
             k += 1;
         }
     }

@@ -287,3 +287,27 @@ fn inventory_workflow() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+#[test]
+fn info_reports_the_log_file_in_use() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("lab.db");
+    // TINTLAB_LOG_FILE (set by the helper) is what `--log-file` reads from the environment.
+    let v = json(&db, &["info", "--json"]);
+    assert_eq!(
+        v["log_file"].as_str().unwrap(),
+        db.with_extension("log").display().to_string()
+    );
+    assert_eq!(v["db"].as_str().unwrap(), db.display().to_string());
+    let other = dir.path().join("other.log");
+    let o = Command::new(env!("CARGO_BIN_EXE_tintlab"))
+        .args(["--log-file"])
+        .arg(&other)
+        .args(["info", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["log_file"].as_str().unwrap(), other.display().to_string());
+    assert!(other.exists(), "the log file given is the one written");
+}

@@ -136,8 +136,7 @@ fn database_pigment_fit_and_recipe() {
     .contains("--database"));
     assert!(err(&["recipe", &p("target.json")]).contains("--pigments"));
     assert!(
-        err(&["--db", &p("lab.sqlite"), "recipe", &p("target.json")])
-            .contains("no pigment-set API")
+        err(&["--db", &p("lab.sqlite"), "recipe", &p("target.json")]).contains("no lab database")
     );
     assert!(
         err(&["pigments", "fit", &p("missing.json"), "--out", &p("x.json")])

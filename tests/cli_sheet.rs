@@ -143,3 +143,111 @@ fn bad_inputs_give_clear_errors() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("the plan has no steps"));
 }
+
+#[test]
+fn protocol_prints_the_predicted_swatch_from_a_pigment_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = make_plan(dir.path());
+    let set = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/pigments/papas2013-table1.json");
+    let pdf = dir.path().join("p.pdf");
+    let out = tintlab()
+        .env_remove("TINTLAB_DB")
+        .args(["sheet", "protocol"])
+        .arg(&plan)
+        .arg("--out")
+        .arg(&pdf)
+        .arg("--pigments")
+        .arg(&set)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = text_of(&pdf);
+    // Nine parts, each with its CIELab line at the recipe's 10 mm thickness.
+    assert_eq!(text.matches("Predicted L*").count(), 9, "{text}");
+    assert!(text.contains("(10 mm thick)"));
+    assert!(text.contains("pigment set papas2013"));
+
+    // A lab without a pigment set: the sheet says so.
+    let db = dir.path().join("lab.sqlite");
+    let out = tintlab()
+        .arg("--db")
+        .arg(&db)
+        .args(["db", "init"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = tintlab()
+        .arg("--db")
+        .arg(&db)
+        .args(["sheet", "protocol"])
+        .arg(&plan)
+        .arg("--out")
+        .arg(&pdf)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = text_of(&pdf)
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(text.contains("No prediction available"), "{text}");
+    assert!(text.contains("holds no pigment set"), "{text}");
+
+    // A pigment set file that is not there.
+    let out = tintlab()
+        .env_remove("TINTLAB_DB")
+        .args(["sheet", "protocol"])
+        .arg(&plan)
+        .arg("--out")
+        .arg(&pdf)
+        .args(["--pigments", "no-such-set.json"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no-such-set.json"));
+}
+
+#[test]
+fn template_logo_errors_name_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = make_plan(dir.path());
+    let src = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("templates/protocol.toml"),
+    )
+    .unwrap();
+    let tpl = dir.path().join("lab.toml");
+    std::fs::write(
+        &tpl,
+        src.replacen("[lab]\n", "[lab]\nlogo = \"missing-logo.png\"\n", 1),
+    )
+    .unwrap();
+    let out = tintlab()
+        .args(["sheet", "protocol"])
+        .arg(&plan)
+        .arg("--out")
+        .arg(dir.path().join("x.pdf"))
+        .arg("--template")
+        .arg(&tpl)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let line = src.lines().position(|l| l == "[lab]").unwrap() + 2;
+    assert!(
+        err.contains(&format!("lab.toml:{line}: logo: cannot read"))
+            && err.contains("missing-logo.png"),
+        "{err}"
+    );
+}

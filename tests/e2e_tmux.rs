@@ -111,6 +111,9 @@ fn demo_recipe_plan_and_two_bench_weighings_in_tmux() {
     t.keys(&["Enter"]);
     t.wait_for("Reading (", 5);
     for n in 1..=2 {
+        // The bench machine asks for a tare before each addition.
+        t.wait_for("tare", 15);
+        t.keys(&["t"]);
         t.wait_for("g to go", 15);
         t.keys(&["p"]);
         t.wait_for("inside tolerance: c records it", 15);

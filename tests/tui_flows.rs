@@ -85,6 +85,8 @@ fn two_bench_weighings_are_recorded_and_complete_a_step() {
     s.dispatch(Action::Goto(Screen::Bench));
     let first = s.app.next_addition().unwrap();
     assert_eq!((first.step_index, first.input_index), (0, 0));
+    // The bench machine asks for a tare before each addition.
+    s.dispatch(Action::Tare);
     // Unstable: refused. Outside tolerance: refused.
     s.dispatch(reading(first.target_g, false));
     s.dispatch(Action::Confirm);
@@ -103,6 +105,7 @@ fn two_bench_weighings_are_recorded_and_complete_a_step() {
     let after_one = s.app.next_addition().unwrap();
     assert_eq!((after_one.step_index, after_one.input_index), (0, 1));
     // The second addition of the step, over-poured and recorded with the override: flagged.
+    s.dispatch(Action::Tare);
     s.dispatch(reading(after_one.target_g + 0.2, true));
     s.dispatch(Action::ConfirmOverride);
     let ws = s.store.weighings().unwrap();

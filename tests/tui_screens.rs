@@ -63,6 +63,10 @@ fn every_screen_renders() {
     let mut s = session(&dir);
     for screen in Screen::ALL {
         s.dispatch(Action::Goto(screen));
+        // Measurements fits the selected measurement and Pigments checks the set in use on a
+        // worker when they open: let that finish.
+        s.pump();
+        assert!(s.wait_lab(std::time::Duration::from_secs(120)));
         let name = format!("screen_{}", screen.title().to_lowercase());
         insta::assert_snapshot!(name, render(&s, 120, 40));
     }
@@ -92,6 +96,7 @@ fn bench_with_a_reading_and_help_overlay() {
     let mut s = session(&dir);
     s.app.balance.name = Some("test balance".into());
     s.dispatch(Action::Goto(Screen::Bench));
+    s.dispatch(Action::Tare);
     s.dispatch(Action::Reading(LiveReading {
         grams: 9.98,
         stable: true,

@@ -1,9 +1,13 @@
 //! The bench runner (issue 8): reads the balance, feeds the pure state machine of
 //! `tintlab-bench`, and writes every confirmed weighing to the lab database in one transaction
 //! before the next addition shows. On start it finds the plan in the database (or stores it) and
-//! resumes at the step where the recorded weighings leave off.
+//! resumes at the step where the recorded weighings leave off. When a step's ratios cannot be
+//! restored it re-optimises the part with the poured amounts fixed ([`reopt`]) and records the
+//! technician's decision with the step's next weighing.
 
-use std::path::Path;
+pub mod reopt;
+
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context as _, Result};
@@ -11,7 +15,9 @@ use tintlab_balance::{
     Balance, BalanceConfig, Fault, ProtocolKind, SerialBalance, SimConfig, SimHandle,
     SimulatedBalance, StabilityConfig,
 };
-use tintlab_bench::{Confirmed, Effect, Event, Key, Machine, Phase, View};
+use tintlab_bench::{
+    Confirmed, Decision, Effect, Event, Key, Machine, Phase, ProposalState, Recorded, View,
+};
 use tintlab_dilution::Plan;
 use tintlab_store::{NewWeighing, PlanId, PlanProgress, PlanStatus, Store, Target};
 
@@ -40,21 +46,97 @@ pub fn find_plan(store: &Store, name: &str, plan: &Plan) -> Result<Option<PlanId
 }
 
 /// The confirmed weighings of a plan in order, as the machine replays them (corrections apply
-/// to the weighing they correct).
-pub fn recorded(progress: &PlanProgress) -> Vec<(String, f64)> {
-    let mut out: Vec<(i64, String, f64)> = Vec::new();
+/// to the weighing they correct), with the decisions their notes carry.
+pub fn recorded(progress: &PlanProgress) -> Vec<Recorded> {
+    let mut out: Vec<(i64, Recorded)> = Vec::new();
     for w in &progress.weighings {
         match (w.corrects, &w.step_id) {
-            (None, Some(step)) => out.push((w.id, step.clone(), w.actual_g)),
+            (None, Some(step)) => out.push((
+                w.id,
+                Recorded {
+                    step_id: step.clone(),
+                    grams: w.actual_g,
+                    decision: w.note.as_deref().and_then(Decision::from_note),
+                },
+            )),
             (Some(orig), _) => {
                 if let Some(e) = out.iter_mut().find(|e| e.0 == orig) {
-                    e.2 = w.actual_g;
+                    e.1.grams = w.actual_g;
                 }
             }
             _ => {}
         }
     }
-    out.into_iter().map(|(_, s, g)| (s, g)).collect()
+    out.into_iter().map(|(_, r)| r).collect()
+}
+
+/// The note of a confirmed weighing: the override flag and the decision taken before it.
+pub fn weighing_note(c: &Confirmed) -> Option<String> {
+    let mut parts = Vec::new();
+    if c.overridden {
+        parts.push("confirmed outside tolerance by override".to_string());
+    }
+    if let Some(d) = &c.decision {
+        parts.push(d.to_note());
+    }
+    (!parts.is_empty()).then(|| parts.join("; "))
+}
+
+/// The weighing to record for a confirmed addition (the same for the headless runner and the
+/// TUI): the step's container as target (created with the first addition), the inventory
+/// source the plan's input names.
+pub fn new_weighing(
+    plan: &Plan,
+    plan_id: PlanId,
+    c: &Confirmed,
+    containers: &[tintlab_store::Container],
+    lots: &[tintlab_store::Lot],
+    operator: &str,
+    raw_frame: &str,
+    balance_id: Option<String>,
+) -> Result<NewWeighing> {
+    let step = &plan.steps[c.step_index];
+    let input = &step.inputs[c.input_index];
+    let source = crate::tui::bench::resolve_source(plan, input, containers, lots)
+        .map_err(anyhow::Error::msg)?;
+    let kind = crate::tui::bench::container_kind(step);
+    let mut target = if c.input_index == 0 {
+        Target::new_or_existing(&step.label, kind)
+    } else {
+        Target::existing(&step.label)
+    };
+    if let Some(n) = target.create.as_mut() {
+        n.made_by = Some(operator.to_string());
+        n.note = Some(format!("plan step {}", step.id));
+    }
+    Ok(NewWeighing {
+        plan_id: Some(plan_id),
+        step_id: Some(c.step_id.clone()),
+        completes_step: c.completes_step,
+        source,
+        target,
+        target_g: Some(c.target_g),
+        actual_g: c.actual_g,
+        stable: c.stable,
+        raw_frames: vec![raw_frame.to_string()],
+        balance_id,
+        operator: operator.to_string(),
+        note: weighing_note(c),
+    })
+}
+
+/// Record one weighing in one transaction; the plan is marked done with its last one.
+pub fn commit_weighing(
+    store: &mut Store,
+    w: &NewWeighing,
+    plan_id: PlanId,
+    completes_plan: bool,
+) -> Result<Vec<String>> {
+    let r = store.record_weighing(w)?;
+    if completes_plan {
+        store.set_plan_status(plan_id, PlanStatus::Done)?;
+    }
+    Ok(r.warnings)
 }
 
 /// Where a run stands, for `tintlab bench status`.
@@ -83,7 +165,7 @@ pub fn status(db: &Path, plan_path: &Path) -> Result<Status> {
         });
     };
     let progress = store.plan_progress(id)?;
-    let machine = Machine::resume(plan, &recorded(&progress))?;
+    let machine = Machine::resume_recorded(plan, &recorded(&progress))?;
     Ok(Status {
         done_steps: progress.done_steps.len(),
         total_steps,
@@ -115,16 +197,34 @@ pub enum ScriptAction {
     Offset(f64),
     /// Play this balance fault half-way through the pour.
     Fault(Fault),
+    /// When the step gets stuck: accept the re-optimised amounts (`STEP=reoptimise`).
+    Reoptimise,
+    /// When the step gets stuck: decline, accepting the deviation (`STEP=decline`, the default).
+    Decline,
 }
 
 /// The headless script: `STEP.INPUT=+G` (pour G grams off target), `STEP.INPUT=disconnect`,
-/// `=unit` (switch to ounces and back), `=overload` (balance faults mid-pour), comma separated.
+/// `=unit` (switch to ounces and back), `=overload` (balance faults mid-pour), and
+/// `STEP=reoptimise` / `STEP=decline` (what to do when STEP's ratios cannot be restored),
+/// comma separated.
 pub fn parse_script(text: &str) -> Result<Vec<(String, usize, ScriptAction)>> {
     let mut out = Vec::new();
     for tok in text.split([',', ' ', '\n']).filter(|t| !t.is_empty()) {
         let (at, what) = tok
             .split_once('=')
-            .with_context(|| format!("script item {tok:?}: write STEP.INPUT=+GRAMS or STEP.INPUT=disconnect|unit|overload, e.g. s3.1=+0.5"))?;
+            .with_context(|| format!("script item {tok:?}: write STEP.INPUT=+GRAMS, STEP.INPUT=disconnect|unit|overload or STEP=reoptimise|decline, e.g. s3.1=+0.5"))?;
+        if matches!(what, "reoptimise" | "decline") {
+            if at.is_empty() || at.contains('.') {
+                bail!("script item {tok:?}: a decision names the step only, e.g. s46=reoptimise");
+            }
+            let action = if what == "reoptimise" {
+                ScriptAction::Reoptimise
+            } else {
+                ScriptAction::Decline
+            };
+            out.push((at.to_string(), 0, action));
+            continue;
+        }
         let (step, input) = at.split_once('.').with_context(|| {
             format!("script item {tok:?}: the addition is STEP.INPUT, e.g. s3.1")
         })?;
@@ -158,6 +258,8 @@ pub struct Runner {
     sim: Option<(SimulatedBalance, SimHandle)>,
     operator: String,
     last_raw: String,
+    /// The shipped data (reflectance tables for the forward model of a re-optimisation).
+    data_dir: PathBuf,
 }
 
 impl Runner {
@@ -176,7 +278,7 @@ impl Runner {
             None => store.save_plan(&name, &serde_json::to_value(&plan)?, PlanStatus::Active)?,
         };
         let progress = store.plan_progress(plan_id)?;
-        let machine = Machine::resume(plan, &recorded(&progress))
+        let machine = Machine::resume_recorded(plan, &recorded(&progress))
             .context("cannot resume the plan from the recorded weighings")?;
         let mut config = BalanceConfig::new(ProtocolKind::MtSics);
         let (path, sim) = match source {
@@ -201,7 +303,7 @@ impl Runner {
         };
         let balance = SerialBalance::open(&path, config)
             .with_context(|| format!("cannot open the balance on {path}"))?;
-        Ok(Runner {
+        let mut runner = Runner {
             store,
             plan_id,
             machine,
@@ -209,13 +311,31 @@ impl Runner {
             sim,
             operator: operator.to_string(),
             last_raw: String::new(),
-        })
+            data_dir: crate::paths::shipped_data_dir(),
+        };
+        // Resumed at a stuck step: the preview again (the decision was not recorded yet).
+        let effect = runner.machine.request_proposal();
+        runner.carry_out(effect)?;
+        Ok(runner)
     }
 
     /// Feed one event and carry out the effect (tare the balance, record the weighing).
     pub fn step(&mut self, event: Event) -> Result<()> {
-        match self.machine.handle(event) {
+        let effect = self.machine.handle(event);
+        self.carry_out(effect)
+    }
+
+    fn carry_out(&mut self, effect: Effect) -> Result<()> {
+        match effect {
             Effect::None => {}
+            Effect::Reoptimise(req) => {
+                let result = reopt::LabRecords::from_store(&self.store)
+                    .map_err(|e| format!("{e:#}"))
+                    .and_then(|lab| reopt::propose(&self.data_dir, &lab, &req))
+                    .map(Box::new);
+                let effect = self.machine.handle(Event::Proposal(result));
+                return self.carry_out(effect);
+            }
             Effect::Tare => {
                 if let Err(e) = self.balance.tare() {
                     self.machine.handle(Event::Fault(e.to_string()));
@@ -226,7 +346,8 @@ impl Runner {
                     Ok(()) => Event::Committed,
                     Err(e) => Event::RecordFailed(format!("{e:#}")),
                 };
-                self.machine.handle(ev);
+                let effect = self.machine.handle(ev);
+                return self.carry_out(effect);
             }
         }
         Ok(())
@@ -234,38 +355,18 @@ impl Runner {
 
     fn record(&mut self, c: &Confirmed) -> Result<()> {
         let plan = self.machine.plan();
-        let step = &plan.steps[c.step_index];
-        let input = &step.inputs[c.input_index];
-        let containers = self.store.containers()?;
-        let lots = self.store.lots()?;
-        let source = crate::tui::bench::resolve_source(plan, input, &containers, &lots)
-            .map_err(anyhow::Error::msg)?;
-        let kind = crate::tui::bench::container_kind(step);
-        let target = if c.input_index == 0 {
-            Target::new_or_existing(&step.label, kind)
-        } else {
-            Target::existing(&step.label)
-        };
-        let w = NewWeighing {
-            plan_id: Some(self.plan_id),
-            step_id: Some(c.step_id.clone()),
-            completes_step: c.completes_step,
-            source,
-            target,
-            target_g: Some(c.target_g),
-            actual_g: c.actual_g,
-            stable: c.stable,
-            raw_frames: vec![self.last_raw.clone()],
-            balance_id: None,
-            operator: self.operator.clone(),
-            note: c
-                .overridden
-                .then(|| "confirmed outside tolerance by override".to_string()),
-        };
-        self.store.record_weighing(&w)?;
-        if c.completes_step && c.step_index + 1 == plan.steps.len() {
-            self.store.set_plan_status(self.plan_id, PlanStatus::Done)?;
-        }
+        let w = new_weighing(
+            plan,
+            self.plan_id,
+            c,
+            &self.store.containers()?,
+            &self.store.lots()?,
+            &self.operator,
+            &self.last_raw,
+            None,
+        )?;
+        let last = c.completes_step && c.step_index + 1 == plan.steps.len();
+        commit_weighing(&mut self.store, &w, self.plan_id, last)?;
         Ok(())
     }
 
@@ -295,8 +396,9 @@ impl Runner {
 
     /// The headless driver on the simulated balance: empty the pan and tare for every addition,
     /// pour the target (plus the script's offset), confirm once the reading settles inside
-    /// tolerance (override for scripted off-target pours), accept when a recipe cannot be
-    /// restored (re-optimisation is not available headless; the deviation is reported).
+    /// tolerance (override for scripted off-target pours); when a step cannot be restored, print
+    /// the re-optimisation preview and take it if the script says `STEP=reoptimise`, else
+    /// decline (the deviation is accepted and recorded).
     pub fn run_headless(&mut self, opts: &RunOptions) -> Result<()> {
         let script = match &opts.script {
             Some(s) => parse_script(s)?,
@@ -312,9 +414,30 @@ impl Runner {
             );
         }
         while !self.machine.is_done() {
-            if let Phase::Reoptimise { reason, .. } = self.machine.phase().clone() {
-                eprintln!("re-optimisation needed ({reason}); headless: accepting the deviation");
-                self.step(Event::Key(Key::Accept))?;
+            if let Phase::Reoptimise { step_id, reason } = self.machine.phase().clone() {
+                let wanted = script.iter().rev().find_map(|(s, _, a)| {
+                    (*s == step_id && matches!(a, ScriptAction::Reoptimise | ScriptAction::Decline))
+                        .then_some(a.clone())
+                });
+                eprintln!("{step_id}: the ratios cannot be restored ({reason})");
+                let key = match (self.machine.proposal(), wanted) {
+                    (ProposalState::Ready { proposal }, Some(ScriptAction::Reoptimise)) => {
+                        eprintln!("{step_id}: {}", describe(proposal));
+                        Key::AcceptProposal
+                    }
+                    (ProposalState::Ready { proposal }, _) => {
+                        eprintln!("{step_id}: {}; declining", describe(proposal));
+                        Key::Decline
+                    }
+                    (ProposalState::Unavailable { reason }, Some(ScriptAction::Reoptimise)) => {
+                        bail!("{step_id}: the script asks to re-optimise, but {reason}")
+                    }
+                    (other, _) => {
+                        eprintln!("{step_id}: no re-optimisation ({other:?}); declining");
+                        Key::Decline
+                    }
+                };
+                self.step(Event::Key(key))?;
                 continue;
             }
             let (i, j) = self.machine.position().expect("not done");
@@ -405,4 +528,34 @@ impl Runner {
         }
         Ok(())
     }
+}
+
+/// One line on a proposal for the terminal: new remaining amounts and predicted colour changes.
+pub fn describe(p: &tintlab_bench::Proposal) -> String {
+    let rows: Vec<String> = p
+        .rows
+        .iter()
+        .filter(|r| r.weighed_g.is_none())
+        .map(|r| {
+            format!(
+                "{} {:.3} g (was {:.3} g)",
+                r.name, r.proposed_g, r.declined_g
+            )
+        })
+        .collect();
+    let mut s = format!(
+        "re-optimised {}: {}; part {:.2} g; predicted \u{394}E00 vs the planned part {:.2} (declining: {:.2})",
+        p.recipe,
+        rows.join(", "),
+        p.total_proposed_g,
+        p.delta_e00_vs_plan.proposed,
+        p.delta_e00_vs_plan.declined
+    );
+    if let (Some(t), Some(name)) = (&p.delta_e00_vs_target, &p.target) {
+        s.push_str(&format!(
+            "; vs {name}: planned {:.2}, re-optimised {:.2}, declined {:.2}",
+            t.planned, t.proposed, t.declined
+        ));
+    }
+    s
 }

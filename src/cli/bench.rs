@@ -47,7 +47,9 @@ pub struct RunArgs {
     /// Drive the run without a terminal (tests): needs --simulate.
     #[arg(long)]
     pub headless: bool,
-    /// Headless off-target pours: `STEP.INPUT=+GRAMS,...` (e.g. `s1.1=+1.0,s46.0=+0.5`).
+    /// Headless off-target pours: `STEP.INPUT=+GRAMS,...` (e.g. `s1.1=+1.0,s46.0=+0.5`), balance
+    /// faults `STEP.INPUT=disconnect|unit|overload`, and what to do when a step's ratios cannot
+    /// be restored: `STEP=reoptimise` (take the re-optimised amounts) or `STEP=decline` (default).
     #[arg(long, value_name = "KEYS", requires = "headless")]
     pub script: Option<String>,
     /// Headless: print the view after every confirmed addition as one JSON line.
@@ -125,7 +127,8 @@ fn line_mode(r: &mut Runner) -> Result<()> {
                 r.read()?;
                 r.step(Event::Key(Key::Override))?
             }
-            Some("a") => r.step(Event::Key(Key::Accept))?,
+            Some("a") | Some("D") => r.step(Event::Key(Key::Decline))?,
+            Some("A") => r.step(Event::Key(Key::AcceptProposal))?,
             Some("p") => match (
                 r.sim().cloned(),
                 it.next().and_then(|g| g.parse::<f64>().ok()),
@@ -174,5 +177,15 @@ fn show(r: &Runner) {
     if let Some(n) = v.notices.last() {
         println!("  note: {n}");
     }
-    println!("  keys: t tare, c confirm, o override, a accept, p GRAMS (simulated), q quit");
+    match &v.proposal {
+        tintlab_bench::ProposalState::Ready { proposal } => {
+            println!("  {}", crate::bench::describe(proposal));
+            println!("  A accepts the re-optimised amounts, D declines (best rescaling)");
+        }
+        tintlab_bench::ProposalState::Unavailable { reason } => {
+            println!("  no re-optimisation: {reason}; D declines (best rescaling)")
+        }
+        _ => {}
+    }
+    println!("  keys: t tare, c confirm, o override, A/D accept/decline a re-optimisation, p GRAMS (simulated), q quit");
 }

@@ -25,7 +25,7 @@ pub fn run(args: &InfoArgs, ctx: &Context) -> Result<()> {
     let info = Info {
         version: env!("CARGO_PKG_VERSION"),
         db: ctx.db.display().to_string(),
-        log_file: crate::paths::log_file().display().to_string(),
+        log_file: ctx.log_file.display().to_string(),
         data: crate::paths::shipped_data_dir().display().to_string(),
     };
     emit(args.json, &info, || {

@@ -99,6 +99,8 @@ pub fn run(args: &McArgs, _ctx: &Context) -> Result<()> {
             r_max_mm: args.r_max,
         }),
         cone_half_angle_deg: None,
+        log_profile: None,
+        source_disk_diameter_mm: None,
     };
     let started = std::time::Instant::now();
     let r = simulate(&slab, source, &settings).context("Monte Carlo simulation")?;

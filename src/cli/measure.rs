@@ -25,6 +25,9 @@ pub enum MeasureCommand {
     Show(ShowArgs),
     /// Import a device capture folder (capture.toml), a profile CSV or a Measurement JSON file.
     Import(ImportArgs),
+    /// Fit the forward model to every band of one measurement (paper section 6.2): albedo,
+    /// sigma_t, sigma_s, sigma_a per band and the residual of eq. 7.
+    Fit(super::pigments::MeasureFitArgs),
 }
 
 #[derive(Debug, Args)]
@@ -71,6 +74,7 @@ pub fn run(args: &MeasureArgs, _ctx: &Context) -> Result<()> {
     match &args.command {
         MeasureCommand::Show(a) => show(a),
         MeasureCommand::Import(a) => import(a),
+        MeasureCommand::Fit(a) => super::pigments::measure_fit(a),
     }
 }
 

@@ -20,7 +20,8 @@ mod pigments;
 mod plan;
 mod qd;
 mod recipe;
-mod sheet;
+mod recipe_correct;
+pub(crate) mod sheet;
 mod simulate;
 mod stock;
 mod table;
@@ -87,6 +88,8 @@ pub struct Context {
     /// `--db` (or TINTLAB_DB) was given, not defaulted: commands that may read a lab
     /// optionally (e.g. `plan`'s shelf stock) only do so then.
     pub db_explicit: bool,
+    /// Where this run logs (`--log-file`, or the default under the data directory).
+    pub log_file: PathBuf,
 }
 
 pub fn main() -> ExitCode {
@@ -107,6 +110,7 @@ pub fn main() -> ExitCode {
     let ctx = Context {
         db: cli.db.clone().unwrap_or_else(crate::paths::default_db),
         db_explicit: cli.db.is_some(),
+        log_file: log_path.clone(),
     };
     tracing::info!(args = ?std::env::args().collect::<Vec<_>>(), "start");
     match run(cli, &ctx) {

@@ -8,7 +8,9 @@ use anyhow::{Context as _, Result};
 use clap::{Args, Subcommand};
 use tintlab_fit::database::Database;
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
+use tintlab_fit::forward::{ForwardModel, ProfileModel, DEFAULT_PROFILE_MODEL};
 use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
+use tintlab_fit::source::DEFAULT_FIBRE_DIAMETER_MM;
 use tintlab_fit::synth::MeasureSpec;
 use tintlab_model::{PigmentSet, BANDS};
 
@@ -40,6 +42,8 @@ pub struct FitArgs {
     /// Skip the joint refinement (stages only).
     #[arg(long)]
     pub no_joint: bool,
+    #[command(flatten)]
+    pub model: ModelArgs,
     /// Print one JSON document (the set, every sample's fit quality, the stages).
     #[arg(long)]
     pub json: bool,
@@ -51,10 +55,77 @@ pub fn run(args: &PigmentsArgs, _ctx: &Context) -> Result<()> {
     }
 }
 
-/// The forward model the fitting commands use (the shipped Monte Carlo tables when present).
-pub fn model() -> Result<Box<dyn tintlab_fit::forward::ForwardModel>> {
-    tintlab_fit::forward::default_model(&crate::paths::shipped_data_dir())
-        .context("loading the forward model's reflectance tables")
+/// `--profile-model`: which profile shape the forward model uses (issue 12).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ProfileModelArg {
+    /// Quantized diffusion (paper eq. 1), the paper's model.
+    Qd,
+    /// The Monte Carlo profile table, scaled to the sample's sigma_t.
+    Mc,
+}
+
+impl From<ProfileModelArg> for ProfileModel {
+    fn from(a: ProfileModelArg) -> Self {
+        match a {
+            ProfileModelArg::Qd => ProfileModel::Qd,
+            ProfileModelArg::Mc => ProfileModel::Mc,
+        }
+    }
+}
+
+impl Default for ProfileModelArg {
+    fn default() -> Self {
+        match DEFAULT_PROFILE_MODEL {
+            ProfileModel::Qd => ProfileModelArg::Qd,
+            ProfileModel::Mc => ProfileModelArg::Mc,
+        }
+    }
+}
+
+/// The forward-model options of every command that predicts or fits appearance.
+#[derive(Debug, Clone, Args)]
+pub struct ModelArgs {
+    /// Profile shape of the forward model: qd (quantized diffusion) or mc (Monte Carlo table).
+    /// Both take the reflectance from the Monte Carlo table. Recorded as "profile_model".
+    #[arg(long, value_enum, default_value_t = ProfileModelArg::default())]
+    pub profile_model: ProfileModelArg,
+    /// Diameter of the device's profile fibre, mm; 0 for a pencil beam at its centre (captures
+    /// from `tintlab simulate capture`, whose simulator does not model the disk).
+    #[arg(long, value_name = "MM", default_value_t = DEFAULT_FIBRE_DIAMETER_MM)]
+    pub fibre_mm: f64,
+}
+
+impl Default for ModelArgs {
+    fn default() -> Self {
+        ModelArgs {
+            profile_model: ProfileModelArg::default(),
+            fibre_mm: DEFAULT_FIBRE_DIAMETER_MM,
+        }
+    }
+}
+
+/// The forward model the fitting commands use by default.
+pub fn model() -> Result<Box<dyn ForwardModel>> {
+    model_from(&ModelArgs::default())
+}
+
+/// The forward model chosen by `--profile-model` and `--fibre-mm`.
+pub fn model_from(a: &ModelArgs) -> Result<Box<dyn ForwardModel>> {
+    if !(a.fibre_mm.is_finite() && a.fibre_mm >= 0.0) {
+        anyhow::bail!(
+            "--fibre-mm {}: give the fibre diameter in mm (the device's is {DEFAULT_FIBRE_DIAMETER_MM}), or 0 for a pencil beam",
+            a.fibre_mm
+        );
+    }
+    let fibre = (a.fibre_mm > 0.0).then_some(a.fibre_mm);
+    let data = crate::paths::shipped_data_dir();
+    tintlab_fit::forward::model_for(a.profile_model.into(), fibre, &data).with_context(|| {
+        format!(
+            "loading the forward model (--profile-model {}) from {}",
+            ProfileModel::from(a.profile_model),
+            data.display()
+        )
+    })
 }
 
 fn fit(a: &FitArgs) -> Result<()> {
@@ -65,7 +136,7 @@ fn fit(a: &FitArgs) -> Result<()> {
         );
     }
     let db = Database::read(&a.database)?;
-    let model = model()?;
+    let model = model_from(&a.model)?;
     let opts = PigmentFitOptions {
         joint_refinement: !a.no_joint,
         max_total_fraction: a.max_total,
@@ -161,6 +232,9 @@ pub struct SimulateDatabaseArgs {
     /// "Measure" with the forward model instead of Monte Carlo (fast, model-consistent).
     #[arg(long)]
     pub model_only: bool,
+    /// The forward model of the concentration rule (and of --model-only).
+    #[command(flatten)]
+    pub model: ModelArgs,
     #[arg(long)]
     pub json: bool,
 }
@@ -176,7 +250,7 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
         anyhow::bail!("--photons 0: simulate at least one photon packet");
     }
     let truth = PigmentSet::read(&a.pigments)?;
-    let model = model()?;
+    let model = model_from(&a.model)?;
     let spec = DilutionSpec {
         levels: a.levels,
         monte_carlo: !a.model_only,
@@ -244,6 +318,101 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
             );
         }
         s += &db.notes.join("\n");
+        s
+    })
+}
+
+#[derive(Debug, Args)]
+pub struct MeasureFitArgs {
+    /// The Measurement JSON (`tintlab measure import` writes one).
+    pub measurement: PathBuf,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Print one JSON document.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `tintlab measure fit`: the single-sample fit of every band (paper section 6.2): the initial
+/// guess loop, then Levenberg-Marquardt on eq. 7.
+pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
+    let m = tintlab_measure::Measurement::read(&a.measurement)?;
+    let model = model_from(&a.model)?;
+    let start = std::time::Instant::now();
+    let fits = tintlab_fit::sample_fit::fit_measurement(model.as_ref(), &m)
+        .with_context(|| format!("fitting {}", a.measurement.display()))?;
+    #[derive(serde::Serialize)]
+    struct BandOut {
+        albedo: f64,
+        sigma_t_per_mm: f64,
+        sigma_s_per_mm: f64,
+        sigma_a_per_mm: f64,
+        mean_free_path_mm: f64,
+        residual: f64,
+        profile_distance: f64,
+        reflectance_distance: f64,
+        initial_albedo: f64,
+        initial_sigma_t_per_mm: f64,
+    }
+    #[derive(serde::Serialize)]
+    struct Out {
+        measurement: String,
+        thickness_mm: Option<f64>,
+        profile_model: ProfileModel,
+        model: String,
+        bands: std::collections::BTreeMap<tintlab_model::Band, BandOut>,
+        seconds: f64,
+    }
+    let out = Out {
+        measurement: m.name.clone(),
+        thickness_mm: m.thickness_mm,
+        profile_model: model.profile_model(),
+        model: model.name(),
+        bands: fits
+            .iter()
+            .map(|(b, f)| {
+                (
+                    *b,
+                    BandOut {
+                        albedo: f.albedo,
+                        sigma_t_per_mm: f.sigma_t_per_mm,
+                        sigma_s_per_mm: f.sigma_s_per_mm(),
+                        sigma_a_per_mm: f.sigma_a_per_mm(),
+                        mean_free_path_mm: 1.0 / f.sigma_t_per_mm,
+                        residual: f.residual,
+                        profile_distance: f.distance.profile,
+                        reflectance_distance: f.distance.reflectance,
+                        initial_albedo: f.initial_albedo,
+                        initial_sigma_t_per_mm: f.initial_sigma_t_per_mm,
+                    },
+                )
+            })
+            .collect(),
+        seconds: start.elapsed().as_secs_f64(),
+    };
+    super::emit(a.json, &out, || {
+        let mut s = format!(
+            "single-sample fit of '{}' ({}), model {} (profile model {}), {:.2} s\n",
+            out.measurement,
+            out.thickness_mm
+                .map_or("semi-infinite".to_string(), |d| format!("{d} mm thick")),
+            out.model,
+            out.profile_model,
+            out.seconds
+        );
+        s += "  band     albedo   sigma_t (1/mm)  sigma_s (1/mm)  sigma_a (1/mm)  mfp (mm)  residual (eq. 7)\n";
+        for (b, f) in &out.bands {
+            s += &format!(
+                "  {:<7} {:8.5} {:14.4} {:15.4} {:15.5} {:9.4} {:12.3e}\n",
+                b.name(),
+                f.albedo,
+                f.sigma_t_per_mm,
+                f.sigma_s_per_mm,
+                f.sigma_a_per_mm,
+                f.mean_free_path_mm,
+                f.residual
+            );
+        }
         s
     })
 }

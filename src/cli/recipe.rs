@@ -3,13 +3,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context as _, Result};
+use anyhow::Result;
 use clap::{Args, ValueEnum};
-use tintlab_fit::database::Database;
 use tintlab_fit::local::{local_recipe, LocalContext, LocalOptions};
 use tintlab_fit::recipe::{optimise_recipe, RecipeOptions};
-use tintlab_measure::Measurement;
-use tintlab_model::PigmentSet;
 
 use super::Context;
 
@@ -22,12 +19,20 @@ pub enum Method {
 }
 
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct RecipeArgs {
-    /// The target's Measurement JSON.
-    pub target: PathBuf,
+    /// `correct`: the next recipe from a measured replica (see `tintlab recipe correct --help`).
+    #[command(subcommand)]
+    pub command: Option<super::recipe_correct::RecipeCommand>,
+    /// The target's Measurement JSON, or with --db LAB the name of a target stored in the lab.
+    #[arg(required = true, value_name = "TARGET")]
+    pub target: Option<PathBuf>,
     /// The pigment set (e.g. from `tintlab pigments fit`). Without it, the lab given by --db.
     #[arg(long, value_name = "SET.json")]
     pub pigments: Option<PathBuf>,
+    /// With --db and no --pigments: the lab's pigment set of this name (default: the newest).
+    #[arg(long, value_name = "NAME", conflicts_with = "pigments")]
+    pub pigment_set: Option<String>,
     #[arg(long, value_enum, default_value_t = Method::Global)]
     pub method: Method,
     /// Thickness of the part to make, mm (default: the target's thickness).
@@ -36,24 +41,24 @@ pub struct RecipeArgs {
     /// Cure limit: the largest total pigment mass fraction (default: the pigment set's, 0.05 = 5 %).
     #[arg(long, value_name = "FRACTION")]
     pub max_total: Option<f64>,
-    /// The measurement database the local method re-weights (a `tintlab-database` file).
+    /// The measurement database the local method re-weights (a `tintlab-database` file;
+    /// default with --db LAB: the lab's measured samples and replicas).
     #[arg(long, value_name = "DB.json")]
     pub database: Option<PathBuf>,
+    #[command(flatten)]
+    pub model: super::pigments::ModelArgs,
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: &RecipeArgs, ctx: &Context) -> Result<()> {
-    let set = match &a.pigments {
-        Some(p) => PigmentSet::read(p)?,
-        None if ctx.db_explicit => anyhow::bail!(
-            "reading pigment sets from the lab database ({}) is not available yet (the store has no pigment-set API); export the set to a file and pass --pigments SET.json",
-            ctx.db.display()
-        ),
-        None => anyhow::bail!("give the pigment set: --pigments SET.json (or a lab with --db LAB)"),
-    };
-    let target = Measurement::read(&a.target)?;
-    let model = super::pigments::model()?;
+    if let Some(cmd) = &a.command {
+        return super::recipe_correct::run(cmd, ctx);
+    }
+    let set =
+        super::recipe_correct::pigment_set(a.pigments.as_deref(), a.pigment_set.as_deref(), ctx)?;
+    let target = super::recipe_correct::target(a.target.as_deref(), ctx)?;
+    let model = super::pigments::model_from(&a.model)?;
     let opts = RecipeOptions {
         thickness_mm: a.thickness,
         max_total_fraction: a.max_total,
@@ -62,11 +67,7 @@ pub fn run(a: &RecipeArgs, ctx: &Context) -> Result<()> {
     let result = match a.method {
         Method::Global => optimise_recipe(model.as_ref(), &set, &target, &opts)?,
         Method::Local => {
-            let path = a
-                .database
-                .as_ref()
-                .context("--method local needs the measurement database: add --database DB.json")?;
-            let db = Database::read(path)?;
+            let db = super::recipe_correct::local_database(a.database.as_deref(), &set, ctx)?;
             let lctx = LocalContext::new(model.as_ref(), &db)?;
             local_recipe(
                 model.as_ref(),

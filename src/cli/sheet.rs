@@ -1,6 +1,7 @@
 //! `tintlab sheet`: printed mixing protocols, completed records and container labels (issue 9)
 //! from a plan JSON (`tintlab plan --out`). Lot numbers come from the lab database when the
-//! global `--db LAB` is given.
+//! global `--db LAB` is given; the parts' predicted appearance from `--pigments SET.json` or the
+//! lab's stored pigment set. The TUI's Plan screen prints through the same functions.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -8,6 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context as _, Result};
 use clap::{Args, Subcommand};
 use tintlab_dilution::Plan;
+use tintlab_model::PigmentSet;
 use tintlab_sheet::{LabelTemplate, Paper, ProtocolTemplate, SheetInfo};
 
 use super::Context;
@@ -44,14 +46,41 @@ pub struct Common {
     pub maker: Option<String>,
 }
 
+/// Where the parts' predicted appearance comes from.
+#[derive(Debug, Args)]
+pub struct Predict {
+    /// The pigment set (JSON) that predicts each part's colour swatch, CIELab and mean free
+    /// paths (default with --db LAB: the lab's stored pigment set; without either, the sheet
+    /// says no prediction is available).
+    #[arg(long, value_name = "SET.json")]
+    pub pigments: Option<PathBuf>,
+    /// With --db LAB: the name of the stored pigment set to use (default: the newest stored,
+    /// the one the TUI uses).
+    #[arg(long, value_name = "NAME")]
+    pub pigment_set: Option<String>,
+    /// Illuminant of the prediction: D65, D50, A or a blackbody temperature such as 4700K.
+    #[arg(long, default_value = "D65")]
+    pub illuminant: String,
+    /// Observer of the prediction: 2 (CIE 1931) or 10 (CIE 1964).
+    #[arg(long, default_value = "2")]
+    pub observer: String,
+}
+
 #[derive(Debug, Subcommand)]
 pub enum SheetCommand {
     /// The mixing protocol to work from (lots from the global --db LAB when given).
-    Protocol(Common),
+    Protocol {
+        #[command(flatten)]
+        common: Common,
+        #[command(flatten)]
+        predict: Predict,
+    },
     /// The completed record, filled in from recorded weighings.
     Record {
         #[command(flatten)]
         common: Common,
+        #[command(flatten)]
+        predict: Predict,
         /// Recorded weighings: a JSON list of {"step", "input", "actual_g", "time", "operator",
         /// "reoptimised", "note"} (the bench writes it).
         #[arg(long, value_name = "WEIGHINGS.json")]
@@ -101,7 +130,109 @@ fn info(c: &Common) -> Result<SheetInfo> {
         lots: BTreeMap::new(),
         lots_note: None,
         paper,
+        predictions: None,
+        prediction_note: None,
     })
+}
+
+/// The lab's pigment set: `name`, else the newest stored (the one the TUI uses).
+pub(crate) fn stored_pigment_set(
+    store: &tintlab_store::Store,
+    name: Option<&str>,
+) -> Result<Option<PigmentSet>> {
+    let json = match name {
+        Some(n) => Some(store.pigment_set(n).with_context(|| {
+            format!("no pigment set named '{n}' in {}", store.path().display())
+        })?),
+        None => {
+            let mut st = store
+                .connection()
+                .prepare("SELECT pigment_set_json FROM pigment_sets ORDER BY id DESC LIMIT 1")?;
+            let mut rows = st.query_map([], |r| r.get::<_, String>(0))?;
+            match rows.next() {
+                Some(t) => Some(serde_json::from_str(&t?)?),
+                None => None,
+            }
+        }
+    };
+    json.map(|j| {
+        serde_json::from_value::<PigmentSet>(j)
+            .context("the lab's stored pigment set is not a readable pigment set JSON")
+    })
+    .transpose()
+}
+
+/// The parts' predicted appearance through the forward model of `data_dir` (the shipped
+/// reflectance tables) and the colour pipeline.
+pub(crate) fn predictions(
+    plan: &Plan,
+    set: &PigmentSet,
+    illuminant: &str,
+    observer: &str,
+    data_dir: &Path,
+) -> Result<tintlab_sheet::Predictions> {
+    let model = tintlab_fit::forward::default_model(data_dir)
+        .context("loading the forward model's reflectance tables")?;
+    predictions_with(plan, set, model.as_ref(), illuminant, observer)
+}
+
+/// The parts' predicted appearance through `model` and the colour pipeline.
+fn predictions_with(
+    plan: &Plan,
+    set: &PigmentSet,
+    model: &dyn tintlab_fit::forward::ForwardModel,
+    illuminant: &str,
+    observer: &str,
+) -> Result<tintlab_sheet::Predictions> {
+    use tintlab_edit::tintlab_color::{ColorPipeline, Illuminant, Observer};
+    let il: Illuminant = illuminant.parse()?;
+    let ob: Observer = observer.parse()?;
+    let pipeline = ColorPipeline::with_defaults(il, ob).context("loading the colour tables")?;
+    Ok(tintlab_sheet::predict_parts(
+        plan,
+        set,
+        model,
+        &pipeline,
+        &format!("{il}, {}", ob.label()),
+    )?)
+}
+
+/// Fill `info`'s predictions from `--pigments`, else the lab's set (with --db), else a note.
+fn predict_into(info: &mut SheetInfo, plan: &Plan, p: &Predict, ctx: &Context) -> Result<()> {
+    let set = match &p.pigments {
+        Some(path) => Some(PigmentSet::read(path)?),
+        None if ctx.db_explicit => {
+            let store = tintlab_store::Store::open(&ctx.db)
+                .with_context(|| format!("cannot open the lab database {}", ctx.db.display()))?;
+            let set = stored_pigment_set(&store, p.pigment_set.as_deref())?;
+            if set.is_none() {
+                info.prediction_note = Some(format!(
+                    "No prediction available: {} holds no pigment set (pass --pigments SET.json).",
+                    ctx.db.display()
+                ));
+            }
+            set
+        }
+        None => {
+            info.prediction_note = Some(
+                "No prediction available: no pigment set given (pass --pigments SET.json, or --db LAB with a stored pigment set).".into(),
+            );
+            None
+        }
+    };
+    if let Some(set) = set {
+        info.predictions = Some(
+            predictions_with(
+                plan,
+                &set,
+                super::pigments::model()?.as_ref(),
+                &p.illuminant,
+                &p.observer,
+            )
+            .with_context(|| format!("predicting the parts with pigment set '{}'", set.name))?,
+        );
+    }
+    Ok(())
 }
 
 fn protocol_template(c: &Common) -> Result<ProtocolTemplate> {
@@ -111,11 +242,18 @@ fn protocol_template(c: &Common) -> Result<ProtocolTemplate> {
     })
 }
 
-/// Lots (base, catalyst) and master-batch containers from the lab, per plan material id.
 fn lots_from_db(plan: &Plan, db: &Path) -> Result<BTreeMap<String, Vec<String>>> {
-    use tintlab_store::{ContainerKind, ContainerState, MaterialKind, Store};
-    let store = Store::open(db)
+    let store = tintlab_store::Store::open(db)
         .with_context(|| format!("cannot open the lab database {}", db.display()))?;
+    lots_from_store(plan, &store)
+}
+
+/// Lots (base, catalyst) and master-batch containers from the lab, per plan material id.
+pub(crate) fn lots_from_store(
+    plan: &Plan,
+    store: &tintlab_store::Store,
+) -> Result<BTreeMap<String, Vec<String>>> {
+    use tintlab_store::{ContainerKind, ContainerState, MaterialKind};
     let today = chrono::Utc::now().date_naive();
     let lots = store.lots()?;
     let containers = store.containers()?;
@@ -148,10 +286,11 @@ fn lots_from_db(plan: &Plan, db: &Path) -> Result<BTreeMap<String, Vec<String>>>
 
 pub fn run(args: &SheetArgs, ctx: &Context) -> Result<()> {
     let (common, pdf) = match &args.command {
-        SheetCommand::Protocol(c) => {
+        SheetCommand::Protocol { common: c, predict } => {
             let plan = read_plan(&c.plan)?;
             let tpl = protocol_template(c)?;
             let mut info = info(c)?;
+            predict_into(&mut info, &plan, predict, ctx)?;
             if ctx.db_explicit {
                 info.lots = lots_from_db(&plan, &ctx.db)?;
                 if info.lots.values().any(|l| l.is_empty()) {
@@ -167,11 +306,13 @@ pub fn run(args: &SheetArgs, ctx: &Context) -> Result<()> {
         }
         SheetCommand::Record {
             common: c,
+            predict,
             weighings,
         } => {
             let plan = read_plan(&c.plan)?;
             let tpl = protocol_template(c)?;
-            let info = info(c)?;
+            let mut info = info(c)?;
+            predict_into(&mut info, &plan, predict, ctx)?;
             let recorded = match weighings {
                 Some(p) => {
                     let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;

@@ -57,6 +57,12 @@ pub struct BuildArgs {
     /// Target standard error of each entry relative to its value.
     #[arg(long = "target-se", default_value_t = BuildSpec::default().target_relative_se)]
     pub target_se: f64,
+    /// Photons every normal-beam cell runs at least, for its radial profile (issue 12).
+    #[arg(long = "profile-min-photons", default_value_t = BuildSpec::default().profile_min_photons)]
+    pub profile_min_photons: u64,
+    /// Build the reflectance totals only, without the radial profiles.
+    #[arg(long = "no-profiles")]
+    pub no_profiles: bool,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -197,6 +203,12 @@ fn build(a: &BuildArgs) -> Result<()> {
         n_tau: a.tau_nodes,
         albedo_max: a.albedo_max,
         target_relative_se: a.target_se,
+        profile_min_photons: a.profile_min_photons,
+        profile_radii: if a.no_profiles {
+            None
+        } else {
+            BuildSpec::default().profile_radii
+        },
         ..BuildSpec::default()
     };
     let out_dir = a
@@ -218,13 +230,15 @@ fn build(a: &BuildArgs) -> Result<()> {
     emit(
         a.json,
         &json!({ "file": out.display().to_string(), "seconds": tables.build.seconds, "bytes": bytes,
-                 "albedo_nodes": grid.n_albedo, "tau_nodes": grid.n_tau }),
+                 "albedo_nodes": grid.n_albedo, "tau_nodes": grid.n_tau,
+                 "profile_radii": spec.profile_radii.map(|r| r.n_radii).unwrap_or(0) }),
         || {
             format!(
-                "wrote {} ({} x {} entries per convention, {:.0} kB) in {:.0} s",
+                "wrote {} ({} x {} entries per convention, {} profile radii per cell, {:.0} kB) in {:.0} s",
                 out.display(),
                 grid.n_albedo,
                 grid.n_tau,
+                spec.profile_radii.map(|r| r.n_radii).unwrap_or(0),
                 bytes as f64 / 1e3,
                 tables.build.seconds
             )

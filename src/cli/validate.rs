@@ -1,6 +1,7 @@
 //! `tintlab bench validate`: the validation benchmark of the paper's section 10.1 (issue 4):
 //! synthetic targets simulated by Monte Carlo, matched by the recipe optimiser (global and
-//! local), each recipe's own Monte Carlo compared with its target.
+//! local), each recipe's own Monte Carlo compared with its target; `--both-models` compares the
+//! QD and Monte Carlo profile models (issue 12) on the same targets.
 
 use std::path::PathBuf;
 
@@ -8,10 +9,14 @@ use anyhow::Result;
 use clap::{Args, Subcommand};
 use tintlab_fit::database::Database;
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
+use tintlab_fit::forward::ProfileModel;
 use tintlab_fit::local::LocalContext;
 use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
 use tintlab_fit::synth::MeasureSpec;
-use tintlab_fit::validation::{run as run_validation, standard_targets, summarise, table};
+use tintlab_fit::validation::{
+    dark_thin_targets, measure_targets, run_measured, side_by_side, standard_targets, summarise,
+    table,
+};
 use tintlab_model::PigmentSet;
 
 use super::Context;
@@ -48,6 +53,14 @@ pub struct ValidateArgs {
     /// Global method only.
     #[arg(long)]
     pub no_local: bool,
+    /// Add issue 12's 7 dark and optically thin targets to the 16 (or the first N) of issue 4.
+    #[arg(long)]
+    pub dark_thin: bool,
+    /// Run both profile models (qd and mc) on the same targets, side by side.
+    #[arg(long)]
+    pub both_models: bool,
+    #[command(flatten)]
+    pub model: super::pigments::ModelArgs,
     #[arg(long)]
     pub json: bool,
 }
@@ -65,56 +78,90 @@ fn validate(a: &ValidateArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| crate::paths::shipped_data_dir().join("pigments/papas2013-table1.json"));
     let truth = PigmentSet::read(&truth_path)?;
-    let model = super::pigments::model()?;
+    let chosen: ProfileModel = a.model.profile_model.into();
+    let models: Vec<ProfileModel> = if a.both_models {
+        vec![ProfileModel::Qd, ProfileModel::Mc]
+    } else {
+        vec![chosen]
+    };
     let db = match &a.database {
         Some(p) => Database::read(p)?,
-        None => simulate_database(model.as_ref(), &truth, &DilutionSpec::default())?,
+        None => {
+            let design = super::pigments::model_from(&a.model)?;
+            simulate_database(design.as_ref(), &truth, &DilutionSpec::default())?
+        }
     };
-    let fit = fit_pigments(model.as_ref(), &db, &PigmentFitOptions::default())?;
-    let set = if a.with_truth {
-        truth.clone()
-    } else {
-        fit.set.clone()
-    };
-    let ctx = LocalContext::with_fits(&db, fit.sample_fits.clone());
     let mut targets = standard_targets();
     if let Some(n) = a.targets {
         targets.truncate(n.max(1));
+    }
+    if a.dark_thin {
+        targets.extend(dark_thin_targets());
     }
     let spec = MeasureSpec {
         reflectance_photons: a.photons,
         profile_photons: a.photons,
         ..MeasureSpec::default()
     };
-    let rows = run_validation(
-        model.as_ref(),
-        &truth,
-        &set,
-        if a.no_local { None } else { Some(&ctx) },
-        &targets,
-        &spec,
-    )?;
+    // The targets are measured once and shared by the models (same seeds, same noise).
+    let measured = measure_targets(&truth, &targets, &spec)?;
+    let mut rows = Vec::new();
+    let mut names = Vec::new();
+    let mut set_names = Vec::new();
+    for pm in &models {
+        let args = super::pigments::ModelArgs {
+            profile_model: match pm {
+                ProfileModel::Qd => super::pigments::ProfileModelArg::Qd,
+                ProfileModel::Mc => super::pigments::ProfileModelArg::Mc,
+            },
+            ..a.model.clone()
+        };
+        let model = super::pigments::model_from(&args)?;
+        let fit = fit_pigments(model.as_ref(), &db, &PigmentFitOptions::default())?;
+        let set = if a.with_truth {
+            truth.clone()
+        } else {
+            fit.set.clone()
+        };
+        let ctx = LocalContext::with_fits(&db, fit.sample_fits.clone());
+        rows.extend(run_measured(
+            model.as_ref(),
+            &truth,
+            &set,
+            if a.no_local { None } else { Some(&ctx) },
+            &measured,
+        )?);
+        names.push(model.name());
+        set_names.push(set.name.clone());
+    }
     #[derive(serde::Serialize)]
     struct Out<'a> {
-        model: String,
-        pigment_set: &'a str,
+        profile_models: &'a [ProfileModel],
+        models: &'a [String],
+        pigment_sets: &'a [String],
         rows: &'a [tintlab_fit::validation::ValidationRow],
         summary: Vec<tintlab_fit::validation::Summary>,
         seconds: f64,
     }
     let out = Out {
-        model: model.name(),
-        pigment_set: &set.name,
+        profile_models: &models,
+        models: &names,
+        pigment_sets: &set_names,
         rows: &rows,
         summary: summarise(&rows),
         seconds: start.elapsed().as_secs_f64(),
     };
     super::emit(a.json, &out, || {
         format!(
-            "model {}, pigment set '{}'\n{}total {:.0} s",
-            out.model,
-            set.name,
+            "models {}, pigment set(s) {}\n{}{}total {:.0} s",
+            names.join(" | "),
+            set_names.join(" | "),
             table(&rows),
+            if models.len() > 1 {
+                format!("\n{}", side_by_side(&rows))
+            } else {
+                String::new()
+            },
             out.seconds
         )
     })

@@ -4,7 +4,12 @@
 //! targets "measured" by the Monte Carlo of the optics crate (one of them out of gamut), the
 //! paper's Table 2 recipes and a ready plan from the dilution planner that reuses the shelf stock.
 //!
+//! The synthetic dilution database of section 6.1 comes along as real cured samples with their
+//! measurements ([`dilution`]), so the Pigments screen can refit from the lab's records.
+//!
 //! Nothing here writes anywhere but the database path it is given.
+
+pub mod dilution;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -42,6 +47,8 @@ pub struct DemoSummary {
     pub weighings: usize,
     pub targets: Vec<String>,
     pub recipes: usize,
+    /// Cured samples of the dilution database, with one measurement each.
+    pub database_samples: usize,
     pub plan_id: i64,
     pub plan_steps: usize,
     pub seconds: f64,
@@ -94,6 +101,12 @@ pub fn seed(db: &Path, data_dir: &Path, opts: &DemoOptions) -> Result<DemoSummar
     remove_old(db)?;
     let mut store =
         Store::open(db).with_context(|| format!("cannot create the demo lab {}", db.display()))?;
+    // The demo lab is rebuilt on every start: no need to wait for the disk on each of its ~200
+    // seeding transactions (the app reopens it with the store's own synchronous=FULL).
+    store
+        .connection()
+        .pragma_update(None, "synchronous", "OFF")
+        .context("cannot configure the demo lab")?;
     let set_path = data_dir.join("pigments").join("papas2013-table1.json");
     let set = PigmentSet::read(&set_path)?;
     let recipes = Recipe::read_many(&data_dir.join("recipes").join("papas2013-table2.json"))?;
@@ -201,23 +214,15 @@ pub fn seed(db: &Path, data_dir: &Path, opts: &DemoOptions) -> Result<DemoSummar
     for r in &recipes {
         store.save_recipe(&serde_json::to_value(r)?)?;
     }
+    let database = dilution::read_compact(&dilution::shipped_path(data_dir))?;
+    let database_samples = dilution::seed_samples(&mut store, &database, "base silicone A")?;
 
-    // Targets: two Table 2 recipes and one out-of-gamut material, "measured" by Monte Carlo.
-    let targets = demo_targets(&set, &recipes)?;
-    let spec = tintlab_fit::synth::MeasureSpec {
-        reflectance_photons: opts.photons_per_band,
-        profile_photons: opts.photons_per_band,
-        r_max_mm: 15.0,
-        seed: opts.seed,
-        ..Default::default()
-    };
+    // Targets: two Table 2 recipes and one out-of-gamut material, "measured" by Monte Carlo
+    // (or taken from the shipped copy of exactly that Monte Carlo, see `measure_targets`).
     let mut target_names = Vec::new();
-    for (name, note, slabs) in &targets {
-        let mut m = tintlab_fit::synth::measure_by_mc(name, slabs, &spec)
-            .with_context(|| format!("cannot simulate the demo target {name}"))?;
-        m.provenance.notes.push(note.clone());
+    for m in measure_targets(data_dir, &set, &recipes, opts)? {
         store.save_target(&serde_json::to_value(&m)?)?;
-        target_names.push(name.clone());
+        target_names.push(m.name.clone());
     }
 
     // The ready plan, reusing the shelf's dilution stock.
@@ -251,10 +256,72 @@ pub fn seed(db: &Path, data_dir: &Path, opts: &DemoOptions) -> Result<DemoSummar
         weighings: store.weighings()?.len(),
         targets: target_names,
         recipes: recipes.len(),
+        database_samples,
         plan_id,
         plan_steps: plan.steps.len(),
         seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// The shipped Monte Carlo of the demo targets, relative to the data directory: a cache of
+/// [`simulate_targets`] with the default [`DemoOptions`] (the Monte Carlo is seeded per photon,
+/// so it is the same on every machine; `tests/demo_dilution.rs` checks the file against a fresh
+/// run). Start-up reads it instead of spending ~0.3 s simulating.
+pub const TARGETS_FILE: &str = "demo/targets.json";
+
+#[derive(Debug, Serialize, serde::Deserialize)]
+pub struct ShippedTargets {
+    pub photons_per_band: u64,
+    pub seed: u64,
+    pub targets: Vec<serde_json::Value>,
+}
+
+/// The demo targets, simulated by Monte Carlo with `opts`.
+pub fn simulate_targets(
+    set: &PigmentSet,
+    recipes: &[Recipe],
+    opts: &DemoOptions,
+) -> Result<Vec<tintlab_measure::Measurement>> {
+    let spec = tintlab_fit::synth::MeasureSpec {
+        reflectance_photons: opts.photons_per_band,
+        profile_photons: opts.photons_per_band,
+        r_max_mm: 15.0,
+        seed: opts.seed,
+        ..Default::default()
+    };
+    let mut out = Vec::new();
+    for (name, note, slabs) in &demo_targets(set, recipes)? {
+        let mut m = tintlab_fit::synth::measure_by_mc(name, slabs, &spec)
+            .with_context(|| format!("cannot simulate the demo target {name}"))?;
+        m.provenance.notes.push(note.clone());
+        out.push(m);
+    }
+    Ok(out)
+}
+
+/// The shipped targets when they were made with `opts`, else a fresh simulation.
+fn measure_targets(
+    data_dir: &Path,
+    set: &PigmentSet,
+    recipes: &[Recipe],
+    opts: &DemoOptions,
+) -> Result<Vec<tintlab_measure::Measurement>> {
+    let path = data_dir.join(TARGETS_FILE);
+    if let Ok(text) = std::fs::read_to_string(&path) {
+        let shipped: ShippedTargets = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a demo targets file", path.display()))?;
+        if shipped.photons_per_band == opts.photons_per_band && shipped.seed == opts.seed {
+            return shipped
+                .targets
+                .iter()
+                .map(|t| {
+                    tintlab_measure::Measurement::from_json_str(&t.to_string())
+                        .with_context(|| format!("in {}", path.display()))
+                })
+                .collect();
+        }
+    }
+    simulate_targets(set, recipes, opts)
 }
 
 /// Part A per part B of the demo silicone (the planner's default catalyst ratio, 10:1).

@@ -104,6 +104,10 @@ pub enum Action {
     Confirm,
     /// Bench: record the reading although it is outside tolerance (flagged in the record).
     ConfirmOverride,
+    /// Bench: take the re-optimised remaining amounts shown for a stuck step.
+    AcceptProposal,
+    /// Bench: decline the re-optimisation (accept the deviation, best rescaling).
+    DeclineProposal,
     /// Measurements: move the fit range's start / end by one profile point.
     FitStartLeft,
     FitStartRight,
@@ -111,6 +115,24 @@ pub enum Action {
     FitEndRight,
     /// Targets: compute a recipe for the selected target (off the UI thread).
     ComputeRecipe,
+    /// Measurements: import a file or capture (opens a path prompt).
+    ImportFile,
+    /// Measurements: fit the selected measurement over its fit range; Pigments: refit the set
+    /// from the dilution database.
+    Fit,
+    /// Store the result on screen (Measurements: the import; Pigments: the refitted set).
+    SaveResult,
+    /// Editor: back to the recipe the last applied variation came from.
+    Undo,
+    /// Plan: open / close the batch builder.
+    NewBatch,
+    /// Plan builder: part mass of the recipe under the cursor up / down.
+    MoreMass,
+    LessMass,
+    /// Plan builder: plan the picked recipes (off the UI thread).
+    PlanBatch,
+    /// Plan: print the protocol and labels as PDF.
+    Print,
     /// Cancel the running job.
     CancelJob,
     /// Reload the lab database.
@@ -118,5 +140,9 @@ pub enum Action {
     // ---- not from keys -------------------------------------------------------------------
     Reading(LiveReading),
     BalanceFault(String),
+    /// Bench: the confirmed weighing was committed (the status text) or not (why).
+    BenchRecorded(Result<String, String>),
+    /// Bench: the re-optimisation of a stuck step, or why there is none.
+    BenchProposal(Result<Box<tintlab_bench::Proposal>, String>),
     Resize(u16, u16),
 }

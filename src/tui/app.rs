@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use tintlab_store::{NewWeighing, Target};
+use tintlab_store::NewWeighing;
 
 use super::action::{Action, LiveReading, Screen};
 use super::bench::{self, NextAddition};
@@ -23,6 +23,14 @@ pub enum Effect {
     },
     CancelJob,
     Reload,
+    /// Measurements and Pigments screens' work (src/tui/labwork.rs).
+    Lab(super::labwork::LabEffect),
+    /// The Editor screen's work (src/tui/editor.rs).
+    Editor(super::editor::EditorEffect),
+    /// The Plan screen's batch building and printing (src/tui/plan.rs).
+    Plan(super::plan::PlanEffect),
+    /// The Bench screen's recording and re-optimisation (src/tui/bench.rs).
+    Bench(super::bench::BenchEffect),
 }
 
 /// A job running off the UI thread, as the status line shows it.
@@ -70,8 +78,18 @@ pub struct App {
     // Measurements
     pub meas_selected: usize,
     pub meas_band: usize,
-    /// Fit range moved by the keys, in profile points (start, end), per measurement and band.
-    pub fit_shift: std::collections::BTreeMap<(usize, usize), (i32, i32)>,
+    /// Measurements: prompt, import, fits, fit-range moves (src/tui/measurements.rs).
+    pub meas: super::measurements::MeasState,
+    /// Pigments: quality of the set in use, the refit (src/tui/pigments.rs).
+    pub pig: super::pigments::PigmentsState,
+    /// The Measurements / Pigments task running off the UI thread, with its progress.
+    pub task: Option<super::task::TaskView>,
+    /// Editor: recipe, variations, name prompt, undo history (src/tui/editor.rs).
+    pub editor: super::editor::EditorState,
+    /// Plan: the batch builder and the prints (src/tui/plan.rs).
+    pub batch: super::plan::PlanState,
+    /// Bench: the workflow machine over the bench plan (src/tui/bench.rs).
+    pub bench: super::bench::BenchState,
     // Targets
     pub target_selected: usize,
     pub recipes: Vec<RecipeView>,
@@ -101,7 +119,12 @@ impl App {
             step_selected: 0,
             meas_selected: 0,
             meas_band: 0,
-            fit_shift: Default::default(),
+            meas: Default::default(),
+            pig: Default::default(),
+            task: None,
+            editor: Default::default(),
+            batch: Default::default(),
+            bench: Default::default(),
             target_selected: 0,
             recipes: Vec::new(),
             job: None,
@@ -198,6 +221,18 @@ impl App {
 
     /// Apply one action; returns what the session must do.
     pub fn apply(&mut self, action: Action) -> Vec<Effect> {
+        if let Some(effects) = super::editor::apply(self, &action) {
+            return effects;
+        }
+        if let Some(effects) = super::labwork::apply(self, &action) {
+            return effects;
+        }
+        if let Some(effects) = super::plan::apply(self, &action) {
+            return effects;
+        }
+        if let Some(effects) = super::bench::apply(self, &action) {
+            return effects;
+        }
         // Typing into the inventory search takes every character.
         if self.inv_searching && self.screen == Screen::Inventory {
             match action {
@@ -285,48 +320,29 @@ impl App {
                 }
             }
             Action::Type(_) | Action::Backspace => {}
-            Action::Tare => {
-                if self.screen == Screen::Bench {
-                    return self
-                        .require_balance()
-                        .map_or_else(|m| self.say(m), |_| vec![Effect::Tare]);
-                }
-            }
-            Action::SimPour => {
-                if self.screen == Screen::Bench {
-                    if !self.balance.simulated {
-                        return self.say("pouring from the keyboard works only on the simulated balance (tintlab demo)".into());
-                    }
-                    if let Some(next) = self.next_addition() {
-                        let already = self.balance.reading.as_ref().map_or(0.0, |r| r.grams);
-                        // A technician's pour: a little over the target, still inside tolerance.
-                        let grams = next.target_g - already + 0.4 * next.tolerance_g;
-                        return vec![Effect::Pour(grams.max(0.0), Duration::from_millis(1200))];
-                    }
-                }
-            }
-            Action::Confirm | Action::ConfirmOverride => {
-                if self.screen == Screen::Bench {
-                    return self.confirm(action == Action::ConfirmOverride);
-                }
-            }
+            // Bench keys and results are taken by bench::apply above (the workflow machine).
+            Action::Tare
+            | Action::SimPour
+            | Action::Confirm
+            | Action::ConfirmOverride
+            | Action::AcceptProposal
+            | Action::DeclineProposal
+            | Action::BenchRecorded(_)
+            | Action::BenchProposal(_) => {}
+            // Measurements and Pigments keys are taken by labwork::apply above.
             Action::FitStartLeft
             | Action::FitStartRight
             | Action::FitEndLeft
-            | Action::FitEndRight => {
-                if self.screen == Screen::Measurements {
-                    let e = self
-                        .fit_shift
-                        .entry((self.meas_selected, self.meas_band))
-                        .or_insert((0, 0));
-                    match action {
-                        Action::FitStartLeft => e.0 -= 1,
-                        Action::FitStartRight => e.0 += 1,
-                        Action::FitEndLeft => e.1 -= 1,
-                        _ => e.1 += 1,
-                    }
-                }
-            }
+            | Action::FitEndRight
+            | Action::ImportFile
+            | Action::Fit
+            | Action::SaveResult
+            | Action::Undo
+            | Action::NewBatch
+            | Action::MoreMass
+            | Action::LessMass
+            | Action::PlanBatch
+            | Action::Print => {}
             Action::ComputeRecipe => {
                 if self.screen == Screen::Targets {
                     if self.job.is_some() {
@@ -358,84 +374,5 @@ impl App {
     fn say(&mut self, m: String) -> Vec<Effect> {
         self.message = Some(m);
         vec![]
-    }
-
-    fn require_balance(&self) -> Result<(), String> {
-        if self.balance.name.is_none() {
-            return Err("no balance connected (tintlab demo wires a simulated one)".into());
-        }
-        if let Some(f) = &self.balance.fault {
-            return Err(format!("the balance reports a fault: {f}"));
-        }
-        Ok(())
-    }
-
-    fn confirm(&mut self, overriding: bool) -> Vec<Effect> {
-        if let Err(m) = self.require_balance() {
-            return self.say(m);
-        }
-        let Some(entry) = self.bench_plan() else {
-            return self.say("no open plan to weigh for".into());
-        };
-        let Some(plan) = entry.plan.as_ref() else {
-            return self.say("the plan cannot be read".into());
-        };
-        let Some(next) = bench::next_addition(plan, &entry.progress) else {
-            return self.say("every step of this plan is done".into());
-        };
-        let Some(reading) = self.balance.reading.clone() else {
-            return self.say("no reading from the balance yet".into());
-        };
-        let where_ = bench::band(reading.grams, next.target_g, next.tolerance_g);
-        if !overriding {
-            if !reading.stable {
-                return self.say("the reading is not stable yet; wait for it to settle".into());
-            }
-            if where_ != bench::Band::Inside {
-                return self.say(format!(
-                    "{:.2} g is outside {:.2} g +- {:.2} g; adjust, or press O to record it anyway",
-                    reading.grams, next.target_g, next.tolerance_g
-                ));
-            }
-        }
-        let step = &plan.steps[next.step_index];
-        let input = &step.inputs[next.input_index];
-        let source = match bench::resolve_source(plan, input, &self.lab.containers, &self.lab.lots)
-        {
-            Ok(s) => s,
-            Err(m) => return self.say(m),
-        };
-        let mut target = Target::new_or_existing(&next.container, next.container_kind);
-        if let Some(c) = target.create.as_mut() {
-            c.made_by = Some(self.operator.clone());
-            c.note = Some(format!("plan {} step {}", entry.summary.name, step.id));
-        }
-        let w = NewWeighing {
-            plan_id: Some(entry.summary.id),
-            step_id: Some(next.step_id.clone()),
-            completes_step: next.completes_step,
-            source,
-            target,
-            target_g: Some(next.target_g),
-            actual_g: reading.grams,
-            stable: reading.stable,
-            raw_frames: vec![reading.raw.clone()],
-            balance_id: self.balance.name.clone(),
-            operator: self.operator.clone(),
-            note: (overriding && where_ != bench::Band::Inside || !reading.stable).then(|| {
-                format!(
-                    "recorded with override: {:.4} g against {:.4} g +- {:.4} g{}",
-                    reading.grams,
-                    next.target_g,
-                    next.tolerance_g,
-                    if reading.stable { "" } else { ", unstable" }
-                )
-            }),
-        };
-        self.message = Some(format!(
-            "recorded {:.2} g of {} into {}",
-            reading.grams, next.what, next.container
-        ));
-        vec![Effect::Record(Box::new(w)), Effect::Tare, Effect::Reload]
     }
 }

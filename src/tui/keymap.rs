@@ -69,7 +69,18 @@ impl Default for KeyMap {
         bind("{", Action::FitEndLeft);
         bind("}", Action::FitEndRight);
         bind("r", Action::ComputeRecipe);
+        bind("i", Action::ImportFile);
+        bind("f", Action::Fit);
+        bind("s", Action::SaveResult);
         bind("x", Action::CancelJob);
+        bind("u", Action::Undo);
+        bind("n", Action::NewBatch);
+        bind("+", Action::MoreMass);
+        bind("-", Action::LessMass);
+        bind("g", Action::PlanBatch);
+        bind("P", Action::Print);
+        bind("A", Action::AcceptProposal);
+        bind("D", Action::DeclineProposal);
         bind("ctrl-r", Action::Reload);
         KeyMap { map }
     }
@@ -126,7 +137,8 @@ fn parse_action(name: &str) -> Result<Action> {
         Err(_) => bail!(
             "unknown action '{name}'; use one of quit, toggle_help, next_screen, prev_screen, up, down, left, right, \
              select, back, search, tare, sim_pour, confirm, confirm_override, fit_start_left, fit_start_right, \
-             fit_end_left, fit_end_right, compute_recipe, cancel_job, reload, goto:<screen>"
+             fit_end_left, fit_end_right, compute_recipe, import_file, fit, save_result, undo, new_batch, more_mass, \
+             less_mass, plan_batch, print, accept_proposal, decline_proposal, cancel_job, reload, goto:<screen>"
         ),
     }
 }

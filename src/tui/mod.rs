@@ -7,14 +7,23 @@
 //! - [`session`]: carries out the effects (database, balance, jobs);
 //! - [`worker`]: the balance thread and long jobs, off the UI thread;
 //! - [`bench`]: the next addition of a plan and the tolerance verdict;
+//! - [`measurements`], [`pigments`]: the Measurements and Pigments screens' work, driven by
+//!   [`labwork`] on [`task`]s (progress, cancel);
 //! - [`view`]: drawing, from the state only.
 
 pub mod action;
 pub mod app;
 pub mod bench;
+pub mod editor;
+pub mod history;
 pub mod keymap;
+pub mod labwork;
+pub mod measurements;
+pub mod pigments;
+pub mod plan;
 pub mod session;
 pub mod snapshot;
+pub mod task;
 pub mod view;
 pub mod worker;
 
@@ -57,6 +66,17 @@ pub fn open_session(db: &Path) -> Result<Session> {
 /// that restores the terminal; `restore` runs on every other way out.
 pub fn run(mut session: Session) -> Result<()> {
     let mut terminal = ratatui::init();
+    // ratatui's hook restores the terminal on a panic; a worker thread's panic is caught and
+    // shown as a task error, so it must not tear the screen down (nor print over it).
+    let restore_hook = std::panic::take_hook();
+    let ui_thread = std::thread::current().id();
+    std::panic::set_hook(Box::new(move |info| {
+        if std::thread::current().id() == ui_thread {
+            restore_hook(info);
+        } else {
+            tracing::error!("worker thread panicked: {info}");
+        }
+    }));
     let _ = ratatui::crossterm::execute!(
         std::io::stdout(),
         ratatui::crossterm::event::EnableMouseCapture
@@ -82,8 +102,10 @@ fn event_loop(terminal: &mut ratatui::DefaultTerminal, session: &mut Session) ->
         if event::poll(Duration::from_millis(100))? {
             match event::read()? {
                 Event::Key(k) if k.kind == KeyEventKind::Press => {
-                    let typing =
-                        session.app.inv_searching && session.app.screen == Screen::Inventory;
+                    let typing = (session.app.inv_searching
+                        && session.app.screen == Screen::Inventory)
+                        || labwork::typing(&session.app)
+                        || editor::typing(&session.app);
                     let action = match k.code {
                         event::KeyCode::Char(c)
                             if typing && !k.modifiers.contains(event::KeyModifiers::CONTROL) =>

@@ -20,6 +20,14 @@ pub struct Session {
     pub store: Store,
     pub balance: Option<BalanceLink>,
     pub job: Option<Job<RecipeView>>,
+    /// The Measurements / Pigments task (src/tui/labwork.rs).
+    pub lab_task: Option<super::labwork::Running>,
+    /// The Editor screen's computation (src/tui/editor.rs).
+    pub editor_job: Option<super::editor::EditorJob>,
+    /// The Plan screen's planner run (src/tui/plan.rs).
+    pub plan_job: Option<Job<super::plan::PlanOutcome>>,
+    /// The Bench screen's re-optimisation (src/tui/bench.rs).
+    pub bench_job: Option<super::bench::ProposalJob>,
     /// The shipped data directory (reflectance tables for the forward model).
     pub data_dir: PathBuf,
     today: NaiveDate,
@@ -39,6 +47,10 @@ impl Session {
             store,
             balance: None,
             job: None,
+            lab_task: None,
+            editor_job: None,
+            plan_job: None,
+            bench_job: None,
             data_dir,
             today,
         })
@@ -89,6 +101,10 @@ impl Session {
                 }
             }
             Effect::Reload => self.reload()?,
+            Effect::Lab(e) => self.run_lab_effect(e)?,
+            Effect::Editor(e) => super::editor::run_effect(self, e)?,
+            Effect::Plan(e) => super::plan::run_effect(self, e)?,
+            Effect::Bench(e) => super::bench::run_effect(self, e)?,
             Effect::CancelJob => {
                 if let Some(j) = self.job.take() {
                     j.cancel();
@@ -101,8 +117,7 @@ impl Session {
                 let set = self
                     .app
                     .lab
-                    .pigment_sets
-                    .first()
+                    .pigment_set_in_use()
                     .cloned()
                     .context("the lab has no pigment set")?;
                 let data_dir = self.data_dir.clone();
@@ -145,6 +160,10 @@ impl Session {
             self.dispatch(a);
         }
         self.poll_job(None);
+        self.poll_lab(None);
+        super::editor::poll(self, None);
+        super::plan::poll(self, None);
+        super::bench::poll(self, None);
     }
 
     /// Check the job; with `wait`, block up to that long for it (tests).

@@ -47,7 +47,12 @@ pub struct LabSnapshot {
     pub plans: Vec<PlanEntry>,
     pub targets: Vec<Measurement>,
     pub recipes: Vec<Recipe>,
+    /// Oldest first; the newest is the one in use ([`LabSnapshot::pigment_set_in_use`]).
     pub pigment_sets: Vec<PigmentSet>,
+    /// Measurements stored on samples (the dilution database and replicas).
+    pub sample_measurements: Vec<super::measurements::SampleMeasurement>,
+    /// Every target's replicas with their distance to it (issue 13), by target name.
+    pub target_history: BTreeMap<String, Vec<super::history::HistoryRow>>,
 }
 
 impl LabSnapshot {
@@ -72,7 +77,7 @@ impl LabSnapshot {
                 progress,
             });
         }
-        Ok(LabSnapshot {
+        let mut snapshot = LabSnapshot {
             db: store.path().display().to_string(),
             today,
             containers,
@@ -90,10 +95,19 @@ impl LabSnapshot {
             })?,
             pigment_sets: named_json(
                 store,
-                "SELECT pigment_set_json FROM pigment_sets ORDER BY id",
+                "SELECT pigment_set_json FROM pigment_sets ORDER BY created, id",
                 |t| serde_json::from_str::<PigmentSet>(t).map_err(|e| e.to_string()),
             )?,
-        })
+            sample_measurements: super::measurements::load_sample_measurements(store)?,
+            target_history: BTreeMap::new(),
+        };
+        snapshot.target_history = super::history::load(store, &snapshot.targets)?;
+        Ok(snapshot)
+    }
+
+    /// The pigment set recipes and fits use: the newest stored (as `--db LAB` chooses).
+    pub fn pigment_set_in_use(&self) -> Option<&PigmentSet> {
+        self.pigment_sets.last()
     }
 
     pub fn open_containers(&self) -> impl Iterator<Item = &Container> {

@@ -5,13 +5,19 @@
 //! and the tolerance band (the planner's per-weighing balance accuracy). It consumes balance
 //! readings, balance faults and the technician's keys as plain values ([`Event`]), and answers
 //! with what the runner must do ([`Effect`]: tare, record a weighing). After an addition lands
-//! outside tolerance it recomputes the targets that follow ([`recompute`]), or flags that the
-//! part's recipe must be re-optimised with the poured amount fixed. No I/O.
+//! outside tolerance it recomputes the targets that follow ([`recompute`]); when the ratios cannot
+//! be restored it asks for the part's recipe to be re-optimised with the poured amounts fixed
+//! ([`reoptimise`], computed by the runner with the forward model it loads) and waits for the
+//! technician to accept the preview or decline it. No I/O.
 
 mod machine;
 pub mod recompute;
+pub mod reoptimise;
 mod view;
 
-pub use machine::{Confirmed, Effect, Event, Key, Machine, MachineError, Phase};
+pub use machine::{
+    Confirmed, Decision, Effect, Event, Key, Machine, MachineError, Phase, ProposalState, Recorded,
+};
 pub use recompute::{Retarget, Unrestorable};
-pub use view::{Band, View};
+pub use reoptimise::{propose, Context, Proposal, ReoptimiseError, ReoptimiseRequest};
+pub use view::{AdditionView, Band, View};

@@ -5,10 +5,11 @@
 use std::collections::BTreeMap;
 
 use serde::Serialize;
-use tintlab_dilution::{Plan, SourceKind};
+use tintlab_dilution::{Plan, SourceKind, StepKind};
 
-use crate::recompute::{retarget, Actuals};
-use crate::view::{Band, View};
+use crate::recompute::{is_catalyst, retarget, Actuals};
+use crate::reoptimise::{Proposal, ReoptimiseRequest, RequestInput, Role};
+use crate::view::{AdditionView, Band, View};
 
 /// A key the technician (or a script) presses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -20,8 +21,104 @@ pub enum Key {
     Confirm,
     /// Confirm outside tolerance or unstable, knowingly; the record says so.
     Override,
-    /// Accept the deviation when the recipe's ratios cannot be restored.
+    /// Decline re-optimisation when the recipe's ratios cannot be restored: go on with the best
+    /// rescaling (the deviation is accepted). Same as [`Key::Decline`].
     Accept,
+    /// Decline re-optimisation (accept the deviation).
+    Decline,
+    /// Take the re-optimised remaining amounts of the proposal shown.
+    AcceptProposal,
+}
+
+/// What the technician chose when a step's ratios could not be restored. It travels with the
+/// next confirmed addition of the step (the runner writes it into that weighing's note), so a
+/// resumed run replays it; until then a restart asks again.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "decision", rename_all = "snake_case")]
+pub enum Decision {
+    /// The re-optimised amounts: the new target of every input of the step, g.
+    Reoptimised {
+        targets_g: Vec<f64>,
+        summary: String,
+    },
+    /// The deviation accepted (the best rescaling).
+    Declined { summary: String },
+}
+
+const TARGETS_TAG: &str = "targets_g=[";
+
+impl Decision {
+    pub fn summary(&self) -> &str {
+        match self {
+            Decision::Reoptimised { summary, .. } | Decision::Declined { summary } => summary,
+        }
+    }
+
+    /// The text for the weighing's note: the summary, and for a re-optimisation the targets in
+    /// full precision (Rust prints the shortest decimal that reads back to the same f64).
+    pub fn to_note(&self) -> String {
+        match self {
+            Decision::Reoptimised { targets_g, summary } => {
+                let list: Vec<String> = targets_g.iter().map(|g| g.to_string()).collect();
+                format!("{summary}; {TARGETS_TAG}{}]", list.join(","))
+            }
+            Decision::Declined { summary } => summary.clone(),
+        }
+    }
+
+    /// The decision a note carries, if any (notes written by [`Decision::to_note`]).
+    pub fn from_note(note: &str) -> Option<Decision> {
+        if let Some(at) = note.find(TARGETS_TAG) {
+            let rest = &note[at + TARGETS_TAG.len()..];
+            let list = &rest[..rest.find(']')?];
+            let targets_g: Option<Vec<f64>> = list
+                .split(',')
+                .map(|t| {
+                    t.trim()
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|g| g.is_finite() && *g >= 0.0)
+                })
+                .collect();
+            let head = &note[..at];
+            let summary = head.strip_suffix("; ").unwrap_or(head).to_string();
+            return Some(Decision::Reoptimised {
+                targets_g: targets_g?,
+                summary,
+            });
+        }
+        note.contains(DECLINED_TAG).then(|| Decision::Declined {
+            summary: note.to_string(),
+        })
+    }
+}
+
+const DECLINED_TAG: &str = "re-optimisation declined";
+
+/// One recorded weighing, as a resumed run replays it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recorded {
+    pub step_id: String,
+    pub grams: f64,
+    /// The decision recorded with it (see [`Decision`]).
+    pub decision: Option<Decision>,
+}
+
+/// Where the re-optimisation of a stuck step stands.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "state", rename_all = "snake_case")]
+pub enum ProposalState {
+    /// Not asked for (no stuck step, or just resumed: [`Machine::request_proposal`]).
+    None,
+    /// The runner is computing it.
+    Computing,
+    Ready {
+        proposal: Box<Proposal>,
+    },
+    /// Re-optimisation is not possible here; the reason says why (declining is the way on).
+    Unavailable {
+        reason: String,
+    },
 }
 
 /// What the machine consumes.
@@ -39,6 +136,8 @@ pub enum Event {
     Committed,
     /// The runner could not record it (the reason is shown; the addition stays open).
     RecordFailed(String),
+    /// The re-optimisation the last [`Effect::Reoptimise`] asked for, or why there is none.
+    Proposal(Result<Box<Proposal>, String>),
 }
 
 /// What the runner must do after an event.
@@ -49,6 +148,8 @@ pub enum Effect {
     Tare,
     /// Write this weighing in one transaction, then send [`Event::Committed`].
     Record(Confirmed),
+    /// Re-optimise this step ([`crate::reoptimise::propose`]), then send [`Event::Proposal`].
+    Reoptimise(Box<ReoptimiseRequest>),
 }
 
 /// A confirmed addition.
@@ -69,6 +170,9 @@ pub struct Confirmed {
     pub overridden: bool,
     /// The last addition of its step.
     pub completes_step: bool,
+    /// The decision taken in this step before this addition, to record with it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub decision: Option<Decision>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -116,6 +220,14 @@ pub enum MachineError {
 #[derive(Debug, Clone)]
 pub struct Machine {
     plan: Plan,
+    /// The plan with each decided step's amounts replaced by the decided ones (what the
+    /// recomputation restores from then on).
+    reference: Plan,
+    /// Steps whose amounts were decided (re-optimised or deviation accepted).
+    decided: Vec<bool>,
+    proposal: ProposalState,
+    /// Decided, not yet recorded with an addition.
+    decision: Option<Decision>,
     tolerance_g: f64,
     /// Current target of every input of every step, g.
     targets: Vec<Vec<f64>>,
@@ -148,8 +260,13 @@ impl Machine {
             .collect();
         let fractions = plan.steps.iter().map(|s| s.fractions.clone()).collect();
         let tolerance_g = plan.rules.balance_accuracy_g;
+        let decided = vec![false; plan.steps.len()];
         let mut m = Machine {
+            reference: plan.clone(),
             plan,
+            decided,
+            proposal: ProposalState::None,
+            decision: None,
             tolerance_g,
             targets,
             weighed,
@@ -167,35 +284,89 @@ impl Machine {
     }
 
     /// A machine at the point where the recorded weighings (step id and actual grams, oldest
-    /// first) leave it, recomputing exactly as it did live.
+    /// first) leave it, recomputing exactly as it did live (stuck steps: declined).
     pub fn resume(plan: Plan, recorded: &[(String, f64)]) -> Result<Machine, MachineError> {
+        let list: Vec<Recorded> = recorded
+            .iter()
+            .map(|(step_id, grams)| Recorded {
+                step_id: step_id.clone(),
+                grams: *grams,
+                decision: None,
+            })
+            .collect();
+        Self::resume_recorded(plan, &list)
+    }
+
+    /// As [`Machine::resume`], replaying the decisions recorded with the weighings: a stuck step
+    /// followed by a weighing that carries a re-optimisation takes its amounts, otherwise the
+    /// deviation was accepted. A stuck step after the last weighing stays stuck (call
+    /// [`Machine::request_proposal`]).
+    pub fn resume_recorded(plan: Plan, recorded: &[Recorded]) -> Result<Machine, MachineError> {
         let mut m = Machine::new(plan)?;
-        for (index, (step_id, grams)) in recorded.iter().enumerate() {
+        for (index, r) in recorded.iter().enumerate() {
+            if matches!(m.phase, Phase::Reoptimise { .. }) {
+                match &r.decision {
+                    Some(Decision::Reoptimised { targets_g, summary })
+                        if targets_g.len() == m.targets[m.step].len() =>
+                    {
+                        m.decide(
+                            targets_g.clone(),
+                            Decision::Reoptimised {
+                                targets_g: targets_g.clone(),
+                                summary: summary.clone(),
+                            },
+                        );
+                    }
+                    Some(d) => m.decline(Some(d.summary().to_string())),
+                    None => m.decline(None),
+                }
+            }
             let expected = m.current_step_id().unwrap_or_default();
-            if *step_id != expected {
+            if r.step_id != expected {
                 return Err(MachineError::OutOfOrder {
                     index,
-                    got: step_id.clone(),
+                    got: r.step_id.clone(),
                     expected,
                 });
             }
-            if !(grams.is_finite() && *grams > 0.0) {
+            if !(r.grams.is_finite() && r.grams > 0.0) {
                 return Err(MachineError::BadMass {
                     index,
-                    step: step_id.clone(),
-                    grams: *grams,
+                    step: r.step_id.clone(),
+                    grams: r.grams,
                 });
             }
-            let c = m.confirmation(*grams, true, false);
+            let mut c = m.confirmation(r.grams, true, false);
+            c.decision = m.decision.clone();
             m.pending = Some(c);
             m.phase = Phase::Recording;
             m.handle(Event::Committed);
-            if matches!(m.phase, Phase::Reoptimise { .. }) {
-                // It was accepted live, or the run stopped there: either way go on as accepted.
-                m.handle(Event::Key(Key::Accept));
-            }
+        }
+        if matches!(m.phase, Phase::Reoptimise { .. }) {
+            m.proposal = ProposalState::None;
         }
         Ok(m)
+    }
+
+    /// When stuck without a proposal (just resumed): ask the runner for one.
+    pub fn request_proposal(&mut self) -> Effect {
+        match (&self.phase, &self.proposal) {
+            (Phase::Reoptimise { reason, .. }, ProposalState::None) => {
+                let req = self.request(reason.clone());
+                self.proposal = ProposalState::Computing;
+                Effect::Reoptimise(Box::new(req))
+            }
+            _ => Effect::None,
+        }
+    }
+
+    pub fn proposal(&self) -> &ProposalState {
+        &self.proposal
+    }
+
+    /// How many notices the machine has given (a key that was refused adds one).
+    pub fn notice_count(&self) -> usize {
+        self.notices.len()
     }
 
     pub fn plan(&self) -> &Plan {
@@ -269,6 +440,7 @@ impl Machine {
             stable,
             overridden,
             completes_step: self.input + 1 == step.inputs.len(),
+            decision: None,
         }
     }
 
@@ -340,7 +512,8 @@ impl Machine {
                     ));
                     return Effect::None;
                 }
-                let c = self.confirmation(grams, stable, !(inside && stable));
+                let mut c = self.confirmation(grams, stable, !(inside && stable));
+                c.decision = self.decision.clone();
                 self.pending = Some(c.clone());
                 self.phase = Phase::Recording;
                 Effect::Record(c)
@@ -350,8 +523,7 @@ impl Machine {
                     .pending
                     .take()
                     .expect("a pending weighing while recording");
-                self.apply(c);
-                Effect::None
+                self.apply(c)
             }
             (Event::RecordFailed(reason), Phase::Recording) => {
                 self.pending = None;
@@ -359,18 +531,62 @@ impl Machine {
                 self.phase = Phase::Pour;
                 Effect::None
             }
-            (Event::Key(Key::Accept), Phase::Reoptimise { .. }) => {
-                self.notices
-                    .push("deviation accepted: continuing with the best restorable targets".into());
-                self.phase = Phase::Tare;
+            (Event::Key(Key::Accept | Key::Decline), Phase::Reoptimise { .. }) => {
+                self.decline(None);
+                Effect::None
+            }
+            (Event::Key(Key::AcceptProposal), Phase::Reoptimise { .. }) => {
+                match self.proposal.clone() {
+                    ProposalState::Ready { proposal } => {
+                        let d = &proposal.delta_e00_vs_plan;
+                        let mut summary = format!(
+                            "re-optimised {} at {}: accepted, predicted \u{394}E00 {:.2} against the planned part ({:.2} if declined), part {:.2} g",
+                            proposal.recipe, proposal.step_id, d.proposed, d.declined, proposal.total_proposed_g
+                        );
+                        if let (Some(t), Some(name)) = (&proposal.delta_e00_vs_target, &proposal.target) {
+                            summary.push_str(&format!(
+                                "; against {name}: {:.2} (planned {:.2})",
+                                t.proposed, t.planned
+                            ));
+                        }
+                        let targets = proposal.targets_g.clone();
+                        self.decide(
+                            targets.clone(),
+                            Decision::Reoptimised {
+                                targets_g: targets,
+                                summary,
+                            },
+                        );
+                    }
+                    other => self.notices.push(match other {
+                        ProposalState::Computing => {
+                            "the re-optimisation is still being computed; wait for the preview, or decline".into()
+                        }
+                        ProposalState::Unavailable { reason } => {
+                            format!("no re-optimised recipe to accept ({reason}); decline to go on")
+                        }
+                        _ => "no re-optimised recipe to accept".into(),
+                    }),
+                }
+                Effect::None
+            }
+            (Event::Proposal(result), Phase::Reoptimise { .. }) => {
+                self.proposal = match result {
+                    Ok(p) if p.step_index == self.step => ProposalState::Ready { proposal: p },
+                    Ok(_) => return Effect::None,
+                    Err(reason) => ProposalState::Unavailable { reason },
+                };
                 Effect::None
             }
             _ => Effect::None,
         }
     }
 
-    fn apply(&mut self, c: Confirmed) {
+    fn apply(&mut self, c: Confirmed) -> Effect {
         self.weighed[c.step_index][c.input_index] = Some(c.actual_g);
+        if c.decision.is_some() {
+            self.decision = None;
+        }
         let off = (c.actual_g - c.target_g).abs() > self.tolerance_g;
         if off {
             self.notices.push(format!(
@@ -387,13 +603,109 @@ impl Machine {
         if self.input + 1 < self.plan.steps[self.step].inputs.len() {
             self.input += 1;
             self.phase = Phase::Tare;
-            self.retarget_current(off);
+            self.retarget_current(off)
         } else {
-            self.finish_step();
+            self.finish_step()
         }
     }
 
-    fn finish_step(&mut self) {
+    /// The step goes on with these amounts (weighed inputs: their actual mass); recomputations
+    /// from now on restore them, with the sources' actual fractions as the step's plan.
+    fn decide(&mut self, targets_g: Vec<f64>, decision: Decision) {
+        let i = self.step;
+        for (x, t) in self.reference.steps[i].inputs.iter_mut().zip(&targets_g) {
+            x.grams = *t;
+        }
+        self.reference.steps[i].total_grams = targets_g.iter().sum();
+        self.targets[i] = targets_g;
+        self.decided[i] = true;
+        self.notices.push(decision.summary().to_string());
+        self.decision = Some(decision);
+        self.proposal = ProposalState::None;
+        self.phase = Phase::Tare;
+    }
+
+    /// Go on with the best rescaling (the targets the machine set when it got stuck).
+    fn decline(&mut self, summary: Option<String>) {
+        let i = self.step;
+        let summary = summary.unwrap_or_else(|| {
+            let mut s = format!(
+                "{DECLINED_TAG} at {}: deviation accepted, continuing with the best restorable targets",
+                self.plan.steps[i].id
+            );
+            if let ProposalState::Ready { proposal } = &self.proposal {
+                s.push_str(&format!(
+                    " (predicted \u{394}E00 {:.2} against the planned part; re-optimised: {:.2})",
+                    proposal.delta_e00_vs_plan.declined, proposal.delta_e00_vs_plan.proposed
+                ));
+            }
+            s
+        });
+        let targets = self.targets[i].clone();
+        self.decide(targets, Decision::Declined { summary });
+    }
+
+    /// The stuck step as data for the re-optimisation.
+    fn request(&self, reason: String) -> ReoptimiseRequest {
+        let i = self.step;
+        let step = &self.plan.steps[i];
+        let reference = &self.reference.steps[i];
+        let avail = self.available();
+        let inputs: Vec<RequestInput> = step
+            .inputs
+            .iter()
+            .enumerate()
+            .map(|(j, x)| {
+                let fractions = self.source_fractions(i, j);
+                let role = if is_catalyst(&self.plan, &x.from, x.source) {
+                    Role::Catalyst
+                } else if fractions.values().all(|c| *c <= 0.0) {
+                    Role::Base
+                } else {
+                    Role::Pigment
+                };
+                RequestInput {
+                    name: self.plan.source_name(x),
+                    role,
+                    fractions,
+                    weighed_g: self.weighed[i][j],
+                    planned_g: reference.inputs[j].grams,
+                    declined_g: self.targets[i][j],
+                    available_g: avail[j],
+                }
+            })
+            .collect();
+        let part_a: f64 = inputs
+            .iter()
+            .filter(|x| x.role != Role::Catalyst)
+            .map(|x| x.planned_g)
+            .sum();
+        let cat: f64 = inputs
+            .iter()
+            .filter(|x| x.role == Role::Catalyst)
+            .map(|x| x.planned_g)
+            .sum();
+        ReoptimiseRequest {
+            step_index: i,
+            step_id: step.id.clone(),
+            label: step.label.clone(),
+            recipe: match step.kind {
+                StepKind::FinalMix => {
+                    Some(step.recipe.clone().unwrap_or_else(|| step.label.clone()))
+                }
+                _ => None,
+            },
+            reason,
+            inputs,
+            planned_fractions: step.fractions.clone(),
+            catalyst_ratio: if part_a > 0.0 { cat / part_a } else { 0.0 },
+            min_total_g: step.total_grams * (1.0 - 1e-9),
+            max_total_g: self.plan.rules.max_container_g,
+            max_total_fraction: self.plan.rules.max_total_fraction,
+        }
+    }
+
+    fn finish_step(&mut self) -> Effect {
         let i = self.step;
         let step = &self.plan.steps[i];
         let mut pigment_g: BTreeMap<String, f64> = BTreeMap::new();
@@ -414,9 +726,10 @@ impl Machine {
         self.skip_empty();
         if self.step >= self.plan.steps.len() {
             self.phase = Phase::Done;
+            Effect::None
         } else {
             self.phase = Phase::Tare;
-            self.retarget_current(false);
+            self.retarget_current(false)
         }
     }
 
@@ -479,18 +792,24 @@ impl Machine {
             .collect()
     }
 
-    fn retarget_current(&mut self, after_off: bool) {
+    fn retarget_current(&mut self, after_off: bool) -> Effect {
         let i = self.step;
         let before = self.targets[i].clone();
         let avail = self.available();
+        let own: Option<Vec<BTreeMap<String, f64>>> = self.decided[i].then(|| {
+            (0..self.plan.steps[i].inputs.len())
+                .map(|j| self.source_fractions(i, j))
+                .collect()
+        });
         let result = retarget(
-            &self.plan,
+            &self.reference,
             i,
             &Actuals {
                 weighed_g: &self.weighed[i],
                 step_fractions: &self.fractions,
                 available_g: &avail,
                 sigma_g: self.tolerance_g,
+                planned_source_fractions: own.as_deref(),
             },
         );
         let step_id = self.plan.steps[i].id.clone();
@@ -516,6 +835,7 @@ impl Machine {
                         list.join(", ")
                     ));
                 }
+                Effect::None
             }
             Err(u) => {
                 self.targets[i] = u.fallback.targets_g.clone();
@@ -525,8 +845,11 @@ impl Machine {
                 ));
                 self.phase = Phase::Reoptimise {
                     step_id,
-                    reason: u.reason,
+                    reason: u.reason.clone(),
                 };
+                let req = self.request(u.reason);
+                self.proposal = ProposalState::Computing;
+                Effect::Reoptimise(Box::new(req))
             }
         }
     }
@@ -561,8 +884,28 @@ impl Machine {
             ),
             _ => String::new(),
         };
+        let additions = step
+            .map(|s| {
+                s.inputs
+                    .iter()
+                    .enumerate()
+                    .map(|(j, x)| AdditionView {
+                        name: self.plan.source_name(x),
+                        target_g: self.targets[self.step][j],
+                        planned_g: x.grams,
+                        weighed_g: self.weighed[self.step][j],
+                        current: j == self.input,
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
         View {
             phase: self.phase.clone(),
+            additions,
+            proposal: match self.phase {
+                Phase::Reoptimise { .. } => self.proposal.clone(),
+                _ => ProposalState::None,
+            },
             done_steps: self.done_steps(),
             total_steps: self.plan.steps.len(),
             step_index: step.map(|_| self.step),

@@ -47,9 +47,22 @@ pub struct Actuals<'a> {
     pub available_g: &'a [Option<f64>],
     /// Balance accuracy, +- g.
     pub sigma_g: f64,
+    /// The pigment fractions the step's own plan assumes for each input's source. `None`: the
+    /// plan's (planned upstream fractions); after a re-optimisation or an accepted deviation the
+    /// step's new amounts were computed from the actual ones, which are then given here.
+    pub planned_source_fractions: Option<&'a [BTreeMap<String, f64>]>,
 }
 
-fn is_catalyst(plan: &Plan, from: &str, source: SourceKind) -> bool {
+impl Actuals<'_> {
+    fn planned_source(&self, plan: &Plan, i: usize, j: usize) -> BTreeMap<String, f64> {
+        match self.planned_source_fractions {
+            Some(f) => f[j].clone(),
+            None => planned_fractions(plan, i, j),
+        }
+    }
+}
+
+pub(crate) fn is_catalyst(plan: &Plan, from: &str, source: SourceKind) -> bool {
     source == SourceKind::Material
         && plan
             .materials
@@ -119,7 +132,7 @@ pub fn retarget(plan: &Plan, i: usize, a: &Actuals<'_>) -> Result<Retarget, Unre
         .map(|j| source_fractions(plan, i, j, a.step_fractions))
         .collect();
     for j in (0..n).filter(|&j| !cat[j]) {
-        for (p, c) in planned_fractions(plan, i, j) {
+        for (p, c) in a.planned_source(plan, i, j) {
             *planned_p.entry(p).or_default() += step.inputs[j].grams * c;
         }
         if let Some(m) = a.weighed_g[j] {
@@ -351,7 +364,7 @@ fn targets_for(plan: &Plan, i: usize, a: &Actuals<'_>, ratio: f64, k: f64) -> Re
         .map(|j| source_fractions(plan, i, j, a.step_fractions))
         .collect();
     for j in (0..n).filter(|&j| !cat[j]) {
-        for (p, c) in planned_fractions(plan, i, j) {
+        for (p, c) in a.planned_source(plan, i, j) {
             *planned_p.entry(p).or_default() += step.inputs[j].grams * c;
         }
         if let Some(m) = a.weighed_g[j] {

@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use crate::machine::{Confirmed, Phase};
+use crate::machine::{Confirmed, Phase, ProposalState};
 
 /// Where the live reading stands against the target and its tolerance band.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -28,9 +28,24 @@ impl Band {
     }
 }
 
+/// One addition of the current step: its target now (recomputed after every confirmed one),
+/// the plan's, and the confirmed mass once weighed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AdditionView {
+    pub name: String,
+    pub target_g: f64,
+    pub planned_g: f64,
+    pub weighed_g: Option<f64>,
+    pub current: bool,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct View {
     pub phase: Phase,
+    /// Every addition of the current step (empty when the plan is done).
+    pub additions: Vec<AdditionView>,
+    /// The re-optimisation preview while a step is stuck (`none` otherwise).
+    pub proposal: ProposalState,
     pub done_steps: usize,
     pub total_steps: usize,
     /// Index and id of the current step (`None` when the plan is done).

@@ -117,6 +117,10 @@ pub struct Part {
     pub relative_error: BTreeMap<String, f64>,
     /// The recipe's fractions (dropped pigments included), for comparison.
     pub target_fractions: BTreeMap<String, f64>,
+    /// The recipe's part thickness, mm (`None`: semi-infinite or not given); the sheets
+    /// predict the part's appearance at it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thickness_mm: Option<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -805,6 +805,7 @@ fn assemble(
             fractions: s.fractions.clone(),
             relative_error: s.relative_error.clone(),
             target_fractions: req.items[m.item].recipe.fractions.clone(),
+            thickness_mm: req.items[m.item].recipe.thickness_mm,
         });
     }
     plan

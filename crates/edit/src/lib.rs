@@ -1,18 +1,24 @@
 //! tintlab's appearance editor (paper section 8, issue 10): the colour of a recipe at a part's
 //! thickness ([`appearance`]), colour variations along the CIELab axes (8.2, [`color_steps`]) and
 //! translucency variations that keep the colour (8.3, [`translucency`]), each marked unreachable
-//! when it leaves the pigments' gamut ([`gamut`]).
+//! when it leaves the pigments' gamut ([`gamut`]); and the shadow-edge preview of a recipe
+//! (8.3, Figures 7 and 9: [`edge`], [`preview`], [`image`]).
 
 pub mod appearance;
 pub mod color_steps;
+pub mod edge;
 pub mod gamut;
+pub mod image;
 pub mod jacobian;
+pub mod preview;
 pub mod translucency;
 pub mod variations;
 
 pub use appearance::{Appearance, CurrentColor};
 pub use color_steps::ColorVariation;
+pub use edge::EdgeResponse;
 pub use gamut::GamutLimit;
+pub use preview::{preview, EdgePreview, RecipeEdges};
 pub use translucency::TranslucencyVariation;
 pub use variations::{variations, EditOptions, Variations};
 

@@ -214,9 +214,7 @@ pub fn solve(
             })
             .map(|i| (g[i] / h[(i, i)].max(1e-300 * max_diag).sqrt()).abs())
             .fold(0.0, f64::max);
-        if stuck
-            || (constraints.total.is_none() && pg <= opts.gtol * (1.0 + (2.0 * cost).sqrt()))
-        {
+        if stuck || (constraints.total.is_none() && pg <= opts.gtol * (1.0 + (2.0 * cost).sqrt())) {
             converged = true;
             break;
         }

@@ -11,6 +11,7 @@ use tintlab_measure::ReflectanceConvention;
 use tintlab_optics::{QdOptions, QdParams, QuantizedDiffusion};
 
 use crate::error::{FitError, Result};
+use crate::source::ProfileSource;
 
 /// One band of one homogeneous slab, reduced parameters (the paper drops the primes).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -85,10 +86,51 @@ pub struct BandPrediction {
     pub profile: Vec<f64>,
 }
 
+/// Which radial-profile shape a forward model uses (issue 12), recorded in every result as
+/// `profile_model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ProfileModel {
+    /// Quantized diffusion (paper eq. 1): the paper's model.
+    Qd,
+    /// The Monte Carlo profile table of the optics crate, scaled to the physical sigma_t.
+    Mc,
+}
+
+impl ProfileModel {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ProfileModel::Qd => "qd",
+            ProfileModel::Mc => "mc",
+        }
+    }
+}
+
+impl std::fmt::Display for ProfileModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for ProfileModel {
+    type Err = FitError;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "qd" => Ok(ProfileModel::Qd),
+            "mc" => Ok(ProfileModel::Mc),
+            other => Err(FitError::Invalid(format!(
+                "profile model '{other}': use 'qd' (quantized diffusion) or 'mc' (Monte Carlo table)"
+            ))),
+        }
+    }
+}
+
 /// A forward appearance model, per band.
 pub trait ForwardModel: Send + Sync {
     /// A short name recorded in results (`qd+table`, ...).
     fn name(&self) -> String;
+    /// The profile shape it uses.
+    fn profile_model(&self) -> ProfileModel;
     /// Reflectance of the slab in `convention`.
     fn reflectance(&self, slab: &SlabBand, convention: ReflectanceConvention) -> Result<f64>;
     /// Reflectance and the profile at `r_mm`.
@@ -158,6 +200,9 @@ pub trait ReflectanceLookup: Send + Sync {
 pub struct QdWithTable<L: ReflectanceLookup> {
     pub lookup: L,
     pub qd: QdOptions,
+    /// The profile source: [`QdWithTable::new`] is a pencil beam; [`QdWithTable::with_source`]
+    /// sets the device's fibre, so QD is compared with a capture like with like.
+    pub source: ProfileSource,
 }
 
 impl<L: ReflectanceLookup> QdWithTable<L> {
@@ -170,7 +215,14 @@ impl<L: ReflectanceLookup> QdWithTable<L> {
                 bin_ratio: 1.3,
                 ..QdOptions::default()
             },
+            source: ProfileSource::pencil(),
         }
+    }
+
+    /// The same model seen through another profile source (e.g. the device's fibre).
+    pub fn with_source(mut self, source: ProfileSource) -> Self {
+        self.source = source;
+        self
     }
 
     fn qd(&self, slab: &SlabBand) -> Result<QuantizedDiffusion> {
@@ -186,7 +238,13 @@ impl<L: ReflectanceLookup> QdWithTable<L> {
 
 impl<L: ReflectanceLookup> ForwardModel for QdWithTable<L> {
     fn name(&self) -> String {
-        format!("qd+{}", self.lookup.name())
+        match self.source.diameter_mm() {
+            None => format!("qd+{}", self.lookup.name()),
+            Some(_) => format!("qd+{}, {}", self.lookup.name(), self.source.describe()),
+        }
+    }
+    fn profile_model(&self) -> ProfileModel {
+        ProfileModel::Qd
     }
     fn reflectance(&self, slab: &SlabBand, convention: ReflectanceConvention) -> Result<f64> {
         slab.check()?;
@@ -206,7 +264,7 @@ impl<L: ReflectanceLookup> ForwardModel for QdWithTable<L> {
                 .reflectance(slab.albedo, slab.optical_thickness(), slab.eta, convention)?;
         Ok(BandPrediction {
             reflectance,
-            profile: qd.profile_many(r_mm),
+            profile: self.source.profile(r_mm, |r| qd.profile(r))?,
         })
     }
 }
@@ -314,15 +372,74 @@ impl<L: ReflectanceLookup> QdWithTable<L> {
 /// Where the shipped reflectance tables live, relative to the workspace's `data/` directory.
 pub const SHIPPED_TABLE: &str = "tables/reflectance_tables.json";
 
-/// The paper's forward model with the shipped Monte Carlo tables from `data_dir` when they exist,
-/// otherwise the QD-total stand-in (its name says so).
+/// An optional separate table file for the radial profiles (same format), relative to `data/`.
+pub const PROFILE_TABLE: &str = "tables/profile_tables.json";
+
+/// The default forward model ([`DEFAULT_PROFILE_MODEL`] through the device's 1 mm fibre) with the
+/// shipped tables from `data_dir` when they exist, otherwise QD with the QD-total stand-in for the
+/// table (its name says so).
 pub fn default_model(data_dir: &std::path::Path) -> Result<Box<dyn ForwardModel>> {
     let path = data_dir.join(SHIPPED_TABLE);
     if path.exists() {
-        Ok(Box::new(QdWithTable::new(McTableReflectance::load(&path)?)))
+        model_for(
+            DEFAULT_PROFILE_MODEL,
+            Some(crate::source::DEFAULT_FIBRE_DIAMETER_MM),
+            data_dir,
+        )
     } else {
-        Ok(Box::new(QdWithTable::new(QdTotalReflectance::default())))
+        Ok(Box::new(
+            QdWithTable::new(QdTotalReflectance::default()).with_source(ProfileSource::fibre(
+                Some(crate::source::DEFAULT_FIBRE_DIAMETER_MM),
+            )?),
+        ))
     }
+}
+
+/// The profile model the commands use unless told otherwise. The validation benchmark shows `Mc`
+/// better for recipes, but its single-sample fit stalls on bright semi-infinite samples (albedo
+/// 0.995: sigma_t stops 47 % off), so `Qd` stays the default until that is fixed (README,
+/// fitting section).
+pub const DEFAULT_PROFILE_MODEL: ProfileModel = ProfileModel::Qd;
+
+/// The forward model `profile_model` with the shipped tables of `data_dir`, seen through a fibre
+/// of `fibre_diameter_mm` (`None`: pencil beam). Both models take the reflectance from the Monte
+/// Carlo table; the Monte Carlo profile model needs the table's radial profiles (issue 12).
+pub fn model_for(
+    profile_model: ProfileModel,
+    fibre_diameter_mm: Option<f64>,
+    data_dir: &std::path::Path,
+) -> Result<Box<dyn ForwardModel>> {
+    let source = ProfileSource::fibre(fibre_diameter_mm)?;
+    let path = data_dir.join(SHIPPED_TABLE);
+    if !path.exists() {
+        return Err(FitError::Invalid(format!(
+            "the reflectance tables {} are missing; reinstall the data directory or build them with `tintlab table build`",
+            path.display()
+        )));
+    }
+    let tables = std::sync::Arc::new(tintlab_optics::reflectance_table::ReflectanceTables::load(
+        &path,
+    )?);
+    Ok(match profile_model {
+        ProfileModel::Qd => {
+            Box::new(QdWithTable::new(McTableReflectance { tables }).with_source(source))
+        }
+        ProfileModel::Mc => {
+            // A separate profile table file, when present, takes the profiles' place (tables
+            // built with more photons for the profiles than the reflectance needs, or the other
+            // way round).
+            let profile_path = data_dir.join(PROFILE_TABLE);
+            let m = if profile_path.exists() {
+                let p = std::sync::Arc::new(
+                    tintlab_optics::reflectance_table::ReflectanceTables::load(&profile_path)?,
+                );
+                crate::mc_profile::McProfileWithTable::from_parts(p, tables)?
+            } else {
+                crate::mc_profile::McProfileWithTable::new(tables)?
+            };
+            Box::new(m.with_source(source))
+        }
+    })
 }
 
 /// The workspace's `data/` directory (for tests and benches).

@@ -24,7 +24,7 @@ use crate::bounded_lm::{solve, Constraints, SolverOptions};
 use crate::database::Database;
 use crate::distance::BandTarget;
 use crate::error::{FitError, Result};
-use crate::forward::ForwardModel;
+use crate::forward::{ForwardModel, ProfileModel};
 use crate::mixture::{Coefficients, PigmentBandProblem, Row};
 use crate::sample_fit::{confidences, fit_measurement, BandFit};
 
@@ -64,6 +64,8 @@ pub struct PigmentFit {
     pub stages: Vec<StageReport>,
     pub seconds: f64,
     pub model: String,
+    /// The forward model's profile shape (`qd` or `mc`, issue 12).
+    pub profile_model: ProfileModel,
     /// Per-sample individual fits (section 6.2), in database order.
     #[serde(skip)]
     pub sample_fits: Vec<BTreeMap<Band, BandFit>>,
@@ -281,6 +283,7 @@ pub fn fit_pigments(
         stages,
         seconds: start.elapsed().as_secs_f64(),
         model: model.name(),
+        profile_model: model.profile_model(),
         sample_fits,
     })
 }

@@ -22,7 +22,7 @@ use tintlab_model::{Band, PigmentSet, BANDS};
 use crate::bounded_lm::{solve, Constraints, Problem, SolverOptions, TotalCap};
 use crate::distance::{BandTarget, Distance};
 use crate::error::{FitError, Result};
-use crate::forward::ForwardModel;
+use crate::forward::{ForwardModel, ProfileModel};
 use crate::mixture::{RecipeBand, RecipeProblem};
 use crate::sample_fit::{fit_measurement, BandFit};
 
@@ -114,6 +114,8 @@ pub struct RecipeResult {
     pub max_total_fraction: f64,
     pub total_cap_active: bool,
     pub model: String,
+    /// The forward model's profile shape (`qd` or `mc`, issue 12).
+    pub profile_model: ProfileModel,
     /// Local method only: eq. 14's distance after each refinement round.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub iteration_distances: Vec<f64>,
@@ -427,6 +429,7 @@ pub fn report(
         max_total_fraction: max_total,
         total_cap_active: false,
         model: model.name(),
+        profile_model: model.profile_model(),
         iteration_distances: Vec::new(),
     })
 }

@@ -3,8 +3,10 @@
 //! model (a model-consistent world, for tests of the fitting machinery itself).
 //!
 //! A Monte Carlo measurement of one band: the device reflectance rho (eq. 6, 45-degree source)
-//! and the normal pencil-beam radial profile, binned at `dr_mm` and kept from `r_min_mm` (the
-//! fibre hides the centre), with the Monte Carlo standard errors; measurement noise on top:
+//! and the radial profile of the normal-incidence fibre (a disk of `fibre_diameter_mm`, or a
+//! pencil beam), binned at `dr_mm`, kept from `r_min_mm` (the fibre hides the centre) and turned
+//! into point values ([`annulus_to_point`]), with the Monte Carlo standard errors; measurement
+//! noise on top:
 //! relative Gaussian noise on rho and on each profile value. The fit range is chosen by the
 //! measure crate's automatic search (paper Figure 4), as for a real capture. The measure crate's
 //! image-level device simulator is not used here (it renders HDR image stacks, far too slow for
@@ -37,6 +39,12 @@ pub struct MeasureSpec {
     /// Relative standard deviation of the noise added to each profile value.
     pub profile_noise_rel: f64,
     pub seed: u64,
+    /// Convert the Monte Carlo's annulus means to point values at the annulus centres (what a
+    /// camera's pixels sample; see [`annulus_to_point`]). Session 1's captures did not.
+    pub point_values: bool,
+    /// Diameter of the fibre that lights the profile capture, mm (the device's: 1 mm); `None`
+    /// for a pencil beam at the fibre's centre (session 1's synthetic captures).
+    pub fibre_diameter_mm: Option<f64>,
 }
 
 impl Default for MeasureSpec {
@@ -50,6 +58,8 @@ impl Default for MeasureSpec {
             reflectance_noise_rel: 0.001,
             profile_noise_rel: 0.01,
             seed: 1,
+            fibre_diameter_mm: Some(crate::source::DEFAULT_FIBRE_DIAMETER_MM),
+            point_values: true,
         }
     }
 }
@@ -100,6 +110,9 @@ pub fn mc_band(
             dr_mm: spec.dr_mm,
             r_max_mm: spec.r_max_mm,
         });
+        // The fibre lights a disk: photons enter uniformly over it (the Monte Carlo itself, not
+        // the ring-weight convolution the models use, so the comparison is independent).
+        s.source_disk_diameter_mm = spec.fibre_diameter_mm;
         let prof = simulate(&mc_slab, Source::NormalPencil, &s)?;
         let p = prof
             .profile
@@ -111,6 +124,13 @@ pub fn mc_band(
                 std_error.push(p.std_error_per_mm2[i]);
             }
         }
+        if spec.point_values {
+            let k = annulus_to_point(&r_mm, &value, &std_error, spec.dr_mm);
+            for i in 0..value.len() {
+                value[i] /= k[i];
+                std_error[i] /= k[i];
+            }
+        }
     }
     Ok(McBand {
         reflectance: device.reflectance.value,
@@ -119,6 +139,59 @@ pub fn mc_band(
         value,
         std_error,
     })
+}
+
+/// Factors K_i = (annulus mean) / (point value at the annulus centre) of a radial profile tallied
+/// in annuli [r - h, r + h] (h = dr / 2). With g = ln R expanded to second order about r,
+///   mean = int (r + t) R(r + t) dt / (2 h r) = R(r) [1 + h^2 (g' / (3 r) + (g'' + g'^2) / 6)],
+/// g' and g'' from a weighted quadratic fit of ln R over the two neighbours on each side (one-
+/// sided at the ends). A camera samples points, the Monte Carlo tallies annuli: on a dark
+/// sample's steep profile (g' ~ -3 /mm) the difference reaches a few per cent at dr = 0.25 mm and
+/// changes along the profile, so it would bias the shape the fit sees.
+pub fn annulus_to_point(r_mm: &[f64], value: &[f64], std_error: &[f64], dr_mm: f64) -> Vec<f64> {
+    let n = r_mm.len();
+    let h2 = 0.25 * dr_mm * dr_mm;
+    (0..n)
+        .map(|i| {
+            let lo = i.saturating_sub(2);
+            let hi = (i + 2).min(n - 1);
+            // Weighted least squares of ln v = c0 + c1 t + c2 t^2 over the window.
+            let (mut a, mut b) = (
+                nalgebra::Matrix3::<f64>::zeros(),
+                nalgebra::Vector3::zeros(),
+            );
+            let mut used = 0;
+            for j in lo..=hi {
+                if !(value[j] > 0.0) {
+                    continue;
+                }
+                let rel = (std_error[j] / value[j]).max(1e-4);
+                let w = 1.0 / (rel * rel);
+                let t = r_mm[j] - r_mm[i];
+                let x = nalgebra::Vector3::new(1.0, t, t * t);
+                a += w * x * x.transpose();
+                b += w * value[j].ln() * x;
+                used += 1;
+            }
+            if used < 3 {
+                return 1.0;
+            }
+            match a.try_inverse() {
+                Some(inv) => {
+                    let c = inv * b;
+                    let (g1, g2) = (c[1], 2.0 * c[2]);
+                    let k = 1.0 + h2 * (g1 / (3.0 * r_mm[i]) + (g2 + g1 * g1) / 6.0);
+                    // Beyond +-20 % the expansion is not trustworthy: leave the value alone.
+                    if (0.8..=1.2).contains(&k) {
+                        k
+                    } else {
+                        1.0
+                    }
+                }
+                None => 1.0,
+            }
+        })
+        .collect()
 }
 
 /// Turn noise-free band data into a measured band: add noise, choose the fit range.
@@ -258,4 +331,40 @@ fn finish(
     };
     m.validate()?;
     Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn annulus_means_of_a_known_profile_are_turned_back_into_point_values() {
+        // R = exp(-k r) / r: annulus means in closed form via fine numerical quadrature.
+        let (k, dr) = (3.0f64, 0.25f64);
+        let f = |r: f64| (-k * r).exp() / r;
+        let r: Vec<f64> = (0..30).map(|i| 0.875 + dr * i as f64).collect();
+        let mean: Vec<f64> = r
+            .iter()
+            .map(|&c| {
+                let n = 2000;
+                let (mut num, mut den) = (0.0, 0.0);
+                for j in 0..n {
+                    let x = c - dr / 2.0 + dr * (j as f64 + 0.5) / n as f64;
+                    num += x * f(x);
+                    den += x;
+                }
+                num / den
+            })
+            .collect();
+        let se: Vec<f64> = mean.iter().map(|v| 0.01 * v).collect();
+        let kf = annulus_to_point(&r, &mean, &se, dr);
+        for i in 0..r.len() {
+            let raw = mean[i] / f(r[i]) - 1.0;
+            let fixed = mean[i] / kf[i] / f(r[i]) - 1.0;
+            assert!(raw.abs() > 0.01, "the test needs a visible bias: {raw}");
+            // 2.4 % before; after: 0.2 % at the first (one-sided) point, < 0.05 % elsewhere.
+            let limit = if i == 0 { 2.5e-3 } else { 5e-4 };
+            assert!(fixed.abs() < limit, "r {}: {raw} -> {fixed}", r[i]);
+        }
+    }
 }

@@ -1,16 +1,29 @@
-//! The validation benchmark against Monte Carlo (paper section 10.1). The normal test runs a
-//! small version (two targets, the ground-truth pigment set, few photons); the full benchmark
-//! (16 targets, a pigment set fitted from a simulated Monte Carlo database, global and local) is
-//! `cargo test -p tintlab-fit --release --test mc_validation -- --ignored` or
-//! `tintlab bench validate`, and asserts the issue's targets.
+//! The validation benchmark against Monte Carlo (paper section 10.1, issues 4 and 12), both
+//! profile models side by side through the device's 1 mm fibre. The default test runs a small
+//! version (two targets, the ground-truth pigment set, few photons); the full benchmark (issue
+//! 4's 16 targets and issue 12's 7 dark and thin ones, a pigment set fitted by each model from
+//! one simulated Monte Carlo database, global and local) is
+//! `cargo test -p tintlab-fit --release --test mc_validation -- --ignored --nocapture`
+//! (about 30 min on this machine; `VALIDATION_PHOTONS` sets the photons per band and run,
+//! default 200000; `TINTLAB_FIT_DATA=DIR` takes the tables from DIR/tables), and asserts the
+//! issues' targets after printing every table.
 
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
-use tintlab_fit::forward::{default_model, workspace_data_dir};
+use tintlab_fit::forward::{model_for, workspace_data_dir, ProfileModel};
 use tintlab_fit::local::LocalContext;
 use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
 use tintlab_fit::synth::MeasureSpec;
-use tintlab_fit::validation::{run, standard_targets, summarise, table};
+use tintlab_fit::validation::{
+    dark_thin_targets, measure_targets, recovery_table, run, run_measured, side_by_side,
+    standard_targets, summarise, table,
+};
 use tintlab_model::PigmentSet;
+
+fn data_dir() -> std::path::PathBuf {
+    std::env::var_os("TINTLAB_FIT_DATA")
+        .map(Into::into)
+        .unwrap_or_else(workspace_data_dir)
+}
 
 fn truth() -> PigmentSet {
     PigmentSet::read(&workspace_data_dir().join("pigments/papas2013-table1.json")).unwrap()
@@ -18,74 +31,163 @@ fn truth() -> PigmentSet {
 
 #[test]
 fn small_validation_with_the_true_pigments() {
-    let model = default_model(&workspace_data_dir()).unwrap();
     let t = truth();
     let targets: Vec<_> = standard_targets()
         .into_iter()
-        .filter(|t| t.name == "thick-pink" || t.name == "thin-dark-grey")
+        .filter(|t| t.name == "thick-pink")
+        .chain(
+            dark_thin_targets()
+                .into_iter()
+                .filter(|t| t.name == "dt-wine"),
+        )
         .collect();
     let spec = MeasureSpec {
         reflectance_photons: 30_000,
         profile_photons: 30_000,
         ..MeasureSpec::default()
     };
-    let rows = run(model.as_ref(), &t, &t, None, &targets, &spec).unwrap();
+    let measured = measure_targets(&t, &targets, &spec).unwrap();
+    let mut rows = Vec::new();
+    for pm in [ProfileModel::Qd, ProfileModel::Mc] {
+        let model = model_for(pm, Some(1.0), &data_dir()).unwrap();
+        rows.extend(run_measured(model.as_ref(), &t, &t, None, &measured).unwrap());
+    }
     println!("{}", table(&rows));
     for r in &rows {
         // Loose bounds for 30k photons (MC noise about 0.5 %); the full benchmark is stricter.
+        // QD's error on the dark thin target is the issue's point, so only MC is held to them.
+        if r.profile_model == ProfileModel::Qd && r.group == "dark-thin" {
+            continue;
+        }
         assert!(
             r.reflectance_error_percent < 2.0,
-            "{}: rho error {} %",
+            "{} {}: rho error {} %",
             r.target,
+            r.profile_model,
             r.reflectance_error_percent
         );
         assert!(
             r.mfp_error_percent < 6.0,
-            "{}: mfp error {} %",
+            "{} {}: mfp error {} %",
             r.target,
+            r.profile_model,
             r.mfp_error_percent
         );
     }
+    // The old entry point still works (one model, measured inside).
+    let model = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
+    let again = run(model.as_ref(), &t, &t, None, &targets[..1], &spec).unwrap();
+    assert_eq!(
+        again[0].recipe,
+        rows.iter()
+            .find(|r| r.profile_model == ProfileModel::Mc)
+            .unwrap()
+            .recipe
+    );
 }
 
 #[test]
-#[ignore = "full benchmark: minutes of Monte Carlo; run with --ignored (see module docs)"]
+#[ignore = "full benchmark: about 30 minutes of Monte Carlo; run with --ignored (see module docs)"]
 fn full_validation_meets_the_issue_targets() {
-    let model = default_model(&workspace_data_dir()).unwrap();
+    let photons = std::env::var("VALIDATION_PHOTONS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(200_000u64);
     let t = truth();
-    let db = simulate_database(model.as_ref(), &t, &DilutionSpec::default()).unwrap();
-    let fit = fit_pigments(model.as_ref(), &db, &PigmentFitOptions::default()).unwrap();
-    let ctx = LocalContext::with_fits(&db, fit.sample_fits.clone());
+    let start = std::time::Instant::now();
+    // One database for both models (designed with QD, "measured" by Monte Carlo with the fibre).
+    let design = model_for(ProfileModel::Qd, Some(1.0), &data_dir()).unwrap();
+    let db = simulate_database(design.as_ref(), &t, &DilutionSpec::default()).unwrap();
     let spec = MeasureSpec {
-        reflectance_photons: 200_000,
-        profile_photons: 200_000,
+        reflectance_photons: photons,
+        profile_photons: photons,
         ..MeasureSpec::default()
     };
-    let rows = run(
-        model.as_ref(),
-        &t,
-        &fit.set,
-        Some(&ctx),
-        &standard_targets(),
-        &spec,
-    )
-    .unwrap();
+    let targets: Vec<_> = standard_targets()
+        .into_iter()
+        .chain(dark_thin_targets())
+        .collect();
+    let measured = measure_targets(&t, &targets, &spec).unwrap();
+    println!(
+        "reflectance weight of eq. 7: {} (TINTLAB_REFLECTANCE_WEIGHT), {photons} photons",
+        tintlab_fit::distance::default_reflectance_weight()
+    );
+    println!(
+        "database and {} targets measured in {:.0} s",
+        targets.len(),
+        start.elapsed().as_secs_f64()
+    );
+    let mut rows = Vec::new();
+    for pm in [ProfileModel::Qd, ProfileModel::Mc] {
+        let model = model_for(pm, Some(1.0), &data_dir()).unwrap();
+        let fit = fit_pigments(model.as_ref(), &db, &PigmentFitOptions::default()).unwrap();
+        println!(
+            "== parameter recovery, {pm} ({}), {:.1} s ==\n{}",
+            model.name(),
+            fit.seconds,
+            recovery_table(&fit.set, &t)
+        );
+        let ctx = LocalContext::with_fits(&db, fit.sample_fits.clone());
+        rows.extend(run_measured(model.as_ref(), &t, &fit.set, Some(&ctx), &measured).unwrap());
+        println!("{pm} done at {:.0} s", start.elapsed().as_secs_f64());
+    }
     println!("{}", table(&rows));
+    println!("{}", side_by_side(&rows));
     let s = summarise(&rows);
-    let global = s.iter().find(|x| x.method == "global").unwrap();
-    let local = s.iter().find(|x| x.method == "local").unwrap();
-    assert!(
-        global.mean_reflectance_error_percent <= 0.10,
-        "global mean rho error {} %",
-        global.mean_reflectance_error_percent
+    let get = |pm: ProfileModel, group: &str, method: &str| {
+        s.iter()
+            .find(|x| x.profile_model == pm && x.group == group && x.method == method)
+            .unwrap()
+            .clone()
+    };
+    let mc_dt = get(ProfileModel::Mc, "dark-thin", "global");
+    let qd_dt = get(ProfileModel::Qd, "dark-thin", "global");
+    let mc_std = get(ProfileModel::Mc, "standard", "global");
+    let mc_std_local = get(ProfileModel::Mc, "standard", "local");
+    let mut failures = Vec::new();
+    let mut check = |ok: bool, what: String| {
+        println!("{} {what}", if ok { "PASS" } else { "FAIL" });
+        if !ok {
+            failures.push(what);
+        }
+    };
+    check(
+        mc_dt.mean_reflectance_error_percent <= 0.3,
+        format!(
+            "issue 12: MC global on dark-thin, mean rho error {:.3} % <= 0.3 % (QD {:.3} %)",
+            mc_dt.mean_reflectance_error_percent, qd_dt.mean_reflectance_error_percent
+        ),
     );
-    assert!(
-        global.mean_mfp_error_percent <= 4.0,
-        "global mean mfp error {} %",
-        global.mean_mfp_error_percent
+    check(
+        mc_dt.mean_mfp_error_percent <= 3.0,
+        format!(
+            "issue 12: MC global on dark-thin, mean mfp error {:.2} % <= 3 % (QD {:.2} %)",
+            mc_dt.mean_mfp_error_percent, qd_dt.mean_mfp_error_percent
+        ),
     );
-    assert!(
-        local.dark_or_thin_reflectance_error_percent
-            < global.dark_or_thin_reflectance_error_percent
+    check(
+        mc_std.mean_reflectance_error_percent <= 0.10,
+        format!(
+            "issue 4: MC global on the 16, mean rho error {:.3} % <= 0.10 %",
+            mc_std.mean_reflectance_error_percent
+        ),
     );
+    check(
+        mc_std.mean_mfp_error_percent <= 4.0,
+        format!(
+            "issue 4: MC global on the 16, mean mfp error {:.2} % <= 4 %",
+            mc_std.mean_mfp_error_percent
+        ),
+    );
+    check(
+        mc_std_local.dark_or_thin_reflectance_error_percent
+            < mc_std.dark_or_thin_reflectance_error_percent,
+        format!(
+            "issue 4: local better than global on dark or thin (MC): {:.3} % < {:.3} %",
+            mc_std_local.dark_or_thin_reflectance_error_percent,
+            mc_std.dark_or_thin_reflectance_error_percent
+        ),
+    );
+    println!("total {:.0} s", start.elapsed().as_secs_f64());
+    assert!(failures.is_empty(), "{failures:#?}");
 }

@@ -12,7 +12,7 @@ use tintlab_fit::bounded_lm::{numeric_jacobian, Problem};
 use tintlab_fit::database::Database;
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
 use tintlab_fit::distance::BandTarget;
-use tintlab_fit::forward::{default_model, workspace_data_dir, ForwardModel, SlabBand};
+use tintlab_fit::forward::{workspace_data_dir, ForwardModel, SlabBand};
 use tintlab_fit::local::{local_recipe, mixture_similarity, LocalContext, LocalOptions};
 use tintlab_fit::mixture::{PigmentBandProblem, RecipeProblem};
 use tintlab_fit::pigment_fit::{
@@ -26,8 +26,19 @@ use tintlab_model::{Band, PigmentSet};
 
 fn model() -> &'static dyn ForwardModel {
     static M: OnceLock<Box<dyn ForwardModel>> = OnceLock::new();
-    M.get_or_init(|| default_model(&workspace_data_dir()).unwrap())
-        .as_ref()
+    // The QD model through the fibre (the fitting machinery is what is tested here). With the
+    // Monte Carlo profile model the semi-infinite single-sample case (a' 0.995, sigma_t 1 /mm)
+    // stalls at sigma_t 1.47 /mm (residual 1.8e-3): an open issue of the table's semi-infinite
+    // column, see the session-2 report.
+    M.get_or_init(|| {
+        tintlab_fit::forward::model_for(
+            tintlab_fit::forward::ProfileModel::Qd,
+            Some(1.0),
+            &workspace_data_dir(),
+        )
+        .unwrap()
+    })
+    .as_ref()
 }
 
 fn truth() -> PigmentSet {

@@ -22,7 +22,10 @@ fn capped(n: usize, cap: f64) -> Constraints {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    // 64 cases by default; PROPTEST_CASES overrides (CI and pre-report runs use 2000).
+    #![proptest_config(ProptestConfig::with_cases(
+        std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)
+    ))]
     #[test]
     fn capped_nnls_matches_face_enumeration(seed in 0u64..10_000, n in 2usize..6, cap in 0.2f64..3.0) {
         // Deterministic pseudo-random A (8 x n) and b from the seed.

@@ -5,8 +5,10 @@
 //! nothing depends on UI, database or serial crates.
 
 pub mod error;
+pub mod fibre;
 pub mod fresnel;
 pub mod monte_carlo;
+pub mod profile_table;
 pub mod quantized_diffusion;
 pub mod reflectance_table;
 pub mod special;

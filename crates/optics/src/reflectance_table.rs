@@ -31,6 +31,7 @@ use std::str::FromStr;
 use serde::{Deserialize, Serialize};
 
 use crate::error::OpticsError;
+use crate::profile_table::ProfileTable;
 pub use build::{build, check, BuildSpec, CheckReport, CheckSample};
 
 /// The `format` field of a table file.
@@ -167,7 +168,7 @@ impl Grid {
     }
 
     /// Fractional albedo index of an albedo (beyond n_albedo - 1 above the top node).
-    fn albedo_coordinate(&self, albedo: f64) -> f64 {
+    pub(crate) fn albedo_coordinate(&self, albedo: f64) -> f64 {
         let s = (1.0 - albedo).max(0.0).sqrt();
         (1.0 - s) / (1.0 - self.s_min) * (self.n_albedo - 1) as f64
     }
@@ -225,6 +226,10 @@ pub struct ReflectanceTables {
     pub grid: Grid,
     pub build: BuildInfo,
     pub tables: BTreeMap<Convention, Table>,
+    /// The normal pencil beam's radial profiles per cell (issue 12), from the same runs as
+    /// `normal_diffuse_sce`; absent in files built before them. See [`Self::profiles`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    profiles: Option<ProfileTable>,
     /// Per convention, the interpolated quantity at every node (derived on first use).
     #[serde(skip)]
     scaled_cache: ScaledCache,
@@ -351,7 +356,28 @@ impl ReflectanceTables {
                 )));
             }
         }
+        if let Some(p) = &self.profiles {
+            p.validate(g)?;
+        }
         Ok(())
+    }
+
+    /// The radial profiles of the normal pencil beam (optical units), ready to interpolate.
+    pub fn profiles(&self) -> Result<&ProfileTable, OpticsError> {
+        self.profiles
+            .as_ref()
+            .map(|p| p.prepare(&self.grid))
+            .ok_or_else(|| {
+                OpticsError::Other(
+                    "this reflectance table file has no radial profiles (built before issue 12):                      rebuild it with `tintlab table build`"
+                        .into(),
+                )
+            })
+    }
+
+    /// Whether the file carries radial profiles.
+    pub fn has_profiles(&self) -> bool {
+        self.profiles.is_some()
     }
 
     pub fn table(&self, convention: Convention) -> &Table {

@@ -14,6 +14,8 @@ fn compare(slab: Slab, photons: u64, seed: u64) {
         seed,
         profile: None,
         cone_half_angle_deg: Some(6.0),
+        log_profile: None,
+        source_disk_diameter_mm: None,
     };
     let r = simulate(&slab, Source::Device45, &settings).unwrap();
     let dev = r.device.unwrap();

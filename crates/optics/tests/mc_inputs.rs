@@ -95,6 +95,8 @@ fn reproducible_for_a_seed_whatever_the_threads() {
             r_max_mm: 5.0,
         }),
         cone_half_angle_deg: Some(5.0),
+        log_profile: None,
+        source_disk_diameter_mm: None,
     };
     let run = |threads| {
         rayon::ThreadPoolBuilder::new()

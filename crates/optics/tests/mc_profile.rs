@@ -20,6 +20,8 @@ fn profile_integrates_to_diffuse_reflectance() {
             seed: 5,
             profile: Some(grid),
             cone_half_angle_deg: None,
+            log_profile: None,
+            source_disk_diameter_mm: None,
         };
         let r = simulate(&slab, source, &settings).unwrap();
         let p = r.profile.unwrap();
@@ -59,6 +61,8 @@ fn profile_tracking_leaves_totals_unchanged() {
             r_max_mm: 10.0,
         }),
         cone_half_angle_deg: None,
+        log_profile: None,
+        source_disk_diameter_mm: None,
     };
     let tracked = simulate(&slab, Source::NormalPencil, &settings).unwrap();
     for (a, b) in [

@@ -112,6 +112,8 @@ fn qd_and_monte_carlo_profiles_have_the_same_shape() {
                 r_max_mm: r_hi,
             }),
             cone_half_angle_deg: None,
+            log_profile: None,
+            source_disk_diameter_mm: None,
         };
         let mc = simulate(&slab, Source::NormalPencil, &settings).unwrap();
         let p = mc.profile.unwrap();

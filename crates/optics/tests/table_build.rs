@@ -17,6 +17,8 @@ fn small() -> &'static ReflectanceTables {
             tau_max_finite: 10.0,
             target_relative_se: 0.02,
             batch_photons: 512,
+            // Profiles too (so damaged files exercise their loader), on the totals' photons.
+            profile_min_photons: 0,
             ..BuildSpec::default()
         };
         build(&spec, Some("test".into()), &|_, _| {}).unwrap()
@@ -170,6 +172,11 @@ proptest! {
                 for c in Convention::ALL {
                     let _ = t.lookup(c, 0.7, 1.3);
                     let _ = t.invert(c, 0.1, f64::INFINITY);
+                }
+                if let Ok(p) = t.profiles() {
+                    if let Ok(s) = p.slice(0.7, 1.3) {
+                        let _ = s.value_per_mfp2(0.5) + s.std_error_per_mfp2(30.0);
+                    }
                 }
             }
         }

@@ -4,11 +4,12 @@
 
 use printpdf::{
     Color, FontId, Line, LinePoint, Mm, Op, PaintMode, PdfDocument, PdfFontHandle, PdfPage,
-    PdfSaveOptions, Point, Polygon, PolygonRing, Pt, Rgb, TextItem, WindingOrder,
+    PdfSaveOptions, Point, Polygon, PolygonRing, Pt, Rgb, TextItem, WindingOrder, XObjectTransform,
 };
 
 use crate::error::Result;
 use crate::font::Font;
+use crate::logo::LogoImage;
 
 /// Paper sizes the sheets support.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -243,6 +244,27 @@ impl<'f> Canvas<'f> {
             &[(x, y), (x + w, y), (x + w, y + h), (x, y + h)],
             PaintMode::Fill,
         );
+    }
+
+    /// An image with its top-left corner at (x, y), `w_mm` wide; the height follows the
+    /// image's aspect ratio. Returns the height, mm.
+    pub fn image(&mut self, img: &LogoImage, x: f32, y: f32, w_mm: f32) -> f32 {
+        let h_mm = w_mm / img.aspect();
+        let id = self.doc.add_image(&img.raw());
+        // printpdf scales an image to its pixel size at `dpi`: pick the dpi that makes it
+        // exactly `w_mm` wide (and so `h_mm` high).
+        let dpi = img.width_px as f32 * 25.4 / w_mm;
+        let bottom_left = self.pt(x, y + h_mm);
+        self.ops().push(Op::UseXobject {
+            id,
+            transform: XObjectTransform {
+                translate_x: Some(bottom_left.x),
+                translate_y: Some(bottom_left.y),
+                dpi: Some(dpi),
+                ..Default::default()
+            },
+        });
+        h_mm
     }
 
     /// A line from (x1, y1) to (x2, y2) with a filled head at the second point.

@@ -37,6 +37,8 @@ pub enum SheetError {
     RecordJson(#[from] serde_json::Error),
     #[error("cannot load the embedded font: {0}")]
     Font(String),
+    #[error("cannot predict the parts' appearance: {0}")]
+    Prediction(String),
     #[error("cannot encode QR code for `{0}`")]
     Qr(String),
 }

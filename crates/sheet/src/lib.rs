@@ -4,13 +4,16 @@
 //! Layouts come from TOML templates (`templates/` at the repository root) a lab edits without
 //! rebuilding.
 //!
-//! Pure rendering: the plan and everything else to print (lot numbers, batch id, dates) come in
-//! as data; no database, UI or serial dependencies.
+//! Rendering takes the plan and everything else to print (lot numbers, batch id, dates, the
+//! parts' predicted appearance from [`predict_parts`]) as data; no database, UI or serial
+//! dependencies.
 
 mod canvas;
 mod error;
 mod font;
 mod labels;
+mod logo;
+mod prediction;
 mod protocol;
 mod record;
 mod template;
@@ -20,9 +23,14 @@ pub use canvas::Paper;
 pub use error::{Result, SheetError};
 pub use font::{Font, DEJAVU_SANS_TTF};
 pub use labels::{label_id, render_labels};
+pub use logo::LogoImage;
+pub use prediction::{predict_parts, PartPrediction, Predictions};
 pub use protocol::{render_protocol, render_record, tolerance_g};
 pub use record::{parse_recorded, RecordedWeighing};
-pub use template::{LabelTemplate, ProtocolTemplate, COLUMN_FIELDS, HEADER_FIELDS, LABEL_FIELDS};
+pub use template::{
+    LabelTemplate, ProtocolTemplate, COLUMN_FIELDS, DEFAULT_PROTOCOL, HEADER_FIELDS, LABEL_FIELDS,
+};
+pub use tree::MIN_FONT_PT;
 
 use std::collections::BTreeMap;
 
@@ -44,4 +52,9 @@ pub struct SheetInfo {
     pub lots_note: Option<String>,
     /// Overrides the template's paper.
     pub paper: Option<Paper>,
+    /// The parts' predicted appearance (swatch, CIELab, mean free paths); `None` prints why
+    /// there is none (`prediction_note`).
+    pub predictions: Option<Predictions>,
+    /// Why no prediction is printed (e.g. "no pigment set given: pass --pigments SET.json").
+    pub prediction_note: Option<String>,
 }

@@ -8,9 +8,10 @@ use tintlab_dilution::{Plan, Step};
 use crate::canvas::{black, grey, rgb, Canvas};
 use crate::error::{Result, SheetError};
 use crate::font::Font;
+use crate::prediction::PartPrediction;
 use crate::record::RecordedWeighing;
 use crate::template::{Column, ProtocolTemplate};
-use crate::tree::draw_tree;
+use crate::tree::{draw_tree, MIN_FONT_PT};
 use crate::SheetInfo;
 
 /// Tolerance of one addition, +- g: the balance accuracy the plan's error propagation assumes
@@ -113,7 +114,7 @@ fn render(
     }
     materials(&mut c, plan, info, fs);
     weighings(&mut c, plan, &table.columns, recorded, fs)?;
-    parts(&mut c, plan, tpl, fs);
+    parts(&mut c, plan, tpl, info, fs);
     draw_tree(&mut c, plan, fs);
     let footer = format!("{} · {} · batch {}", tpl.lab.name, table.title, info.batch);
     Ok(c.finish(&footer, fs - 1.0))
@@ -134,7 +135,14 @@ fn header(
     let m = c.margin_mm;
     let w = c.content_width_mm();
     let mut x = m;
-    if !tpl.lab.logo_text.is_empty() {
+    let mut logo_bottom = 0.0_f32;
+    if let Some(img) = &tpl.lab.logo_image {
+        // Keep the aspect ratio: the template's height unless that makes it too wide.
+        let w_mm = (tpl.lab.logo_height_mm * img.aspect()).min(tpl.lab.logo_max_width_mm);
+        let h_mm = c.image(img, m, c.y_mm, w_mm);
+        x = m + w_mm + 3.0;
+        logo_bottom = c.y_mm + h_mm + 2.0;
+    } else if !tpl.lab.logo_text.is_empty() {
         c.rect(m, c.y_mm, 14.0, 14.0, 1.2, black());
         let y = c.y_mm + 9.5;
         c.text_centre(m + 7.0, y, fs + 5.0, &tpl.lab.logo_text);
@@ -145,7 +153,8 @@ fn header(
     c.text(x, y0 + 10.0, fs + 1.0, &tpl.lab.name);
     c.text(x, y0 + 14.0, fs, &tpl.lab.address);
     c.text_right(m + w, y0 + 5.0, fs + 4.0, &format!("Batch {}", info.batch));
-    c.y_mm = y0 + 19.0;
+    // A logo taller than the title block pushes the fields down below it.
+    c.y_mm = (y0 + 19.0).max(logo_bottom);
     // Header fields as label: value pairs, wrapped over as many lines as needed.
     let mut items = Vec::new();
     for f in &tpl.header.fields {
@@ -310,7 +319,7 @@ fn cell(
     // Shrink a cell's text (down to 75 %) before cutting it with an ellipsis.
     let left = |c: &mut Canvas, t: &str| {
         let mut size = fs;
-        while size > fs * 0.75 && c.font.width_mm(t, size) > w - 2.0 {
+        while size - 0.25 >= (fs * 0.75).max(MIN_FONT_PT) && c.font.width_mm(t, size) > w - 2.0 {
             size -= 0.25;
         }
         let t = c.font.fit(t, size, w - 2.0);
@@ -326,7 +335,9 @@ fn cell(
             if row.first_of_step {
                 // The label is copied onto the container: shrink it rather than cut it.
                 let mut size = fs;
-                while size > fs * 0.7 && c.font.width_mm(&row.step.label, size) > w - 2.0 {
+                while size - 0.25 >= (fs * 0.7).max(MIN_FONT_PT)
+                    && c.font.width_mm(&row.step.label, size) > w - 2.0
+                {
                     size -= 0.25;
                 }
                 let t = c.font.fit(&row.step.label, size, w - 2.0);
@@ -481,15 +492,23 @@ fn weighings(
     Ok(())
 }
 
-fn parts(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, fs: f32) {
+fn parts(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, info: &SheetInfo, fs: f32) {
     let m = c.margin_mm;
     let lh = line_h(fs);
     section(c, "Final parts", fs, 30.0);
-    for line in c.font.wrap(
-        "Predicted colour swatch: not printed. The plan carries no colour prediction (it needs the pigment set and part thickness); use `tintlab edit preview` for the predicted appearance.",
-        fs - 0.5,
-        c.content_width_mm(),
-    ) {
+    let intro = match &info.predictions {
+        Some(p) => format!(
+            "Predicted appearance of each part from the composition this plan delivers ({}): the swatch is its sRGB colour (clipped to the sRGB gamut where marked), printed colours vary with printer and paper, so compare against the CIELab values. Translucency: transport mean free path 1/σ′ₜ per band, mm (longer: more translucent).",
+            p.source
+        ),
+        None => format!(
+            "Predicted colour swatch: not printed. {}",
+            info.prediction_note.as_deref().unwrap_or(
+                "No pigment set was given to predict the parts' appearance (pass --pigments SET.json, or --db LAB with a stored pigment set)."
+            )
+        ),
+    };
+    for line in c.font.wrap(&intro, fs - 0.5, c.content_width_mm()) {
         c.text_coloured(m, c.y_mm + 3.0, fs - 0.5, &line, grey(0.3));
         c.y_mm += lh;
     }
@@ -501,7 +520,16 @@ fn parts(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, fs: f32) {
             .map(|i| i.grams)
             .unwrap_or(0.0);
         let pigments: Vec<_> = part.target_fractions.keys().collect();
-        let block = 13.0 + (pigments.len() as f32 + 1.0) * lh + 3.0 * lh;
+        let prediction = info
+            .predictions
+            .as_ref()
+            .and_then(|p| p.parts.get(&part.step));
+        let swatch_h = if prediction.is_some() {
+            SWATCH_H_MM + 3.0
+        } else {
+            0.0
+        };
+        let block = 13.0 + (pigments.len() as f32 + 1.0) * lh + 3.0 * lh + swatch_h;
         c.keep(block);
         let y = c.y_mm;
         c.text(
@@ -567,6 +595,9 @@ fn parts(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, fs: f32) {
             }
             c.y_mm += lh;
         }
+        if let Some(p) = prediction {
+            swatch(c, p, fs);
+        }
         let cure = format!(
             "Curing: catalyst {} (ratio 1 : {:.0} to part A). {} {}",
             grams(catalyst_g),
@@ -588,4 +619,54 @@ fn parts(c: &mut Canvas, plan: &Plan, tpl: &ProtocolTemplate, fs: f32) {
         );
         c.y_mm += 4.0;
     }
+}
+
+/// Size of a part's colour swatch, mm.
+pub const SWATCH_W_MM: f32 = 24.0;
+pub const SWATCH_H_MM: f32 = 12.0;
+
+/// The predicted colour as a filled box with a thin frame, CIELab and the mean free paths
+/// beside it.
+fn swatch(c: &mut Canvas, p: &PartPrediction, fs: f32) {
+    let x = c.margin_mm + 2.0;
+    let y = c.y_mm + 1.0;
+    let [r, g, b] = p.srgb_u8.map(|v| v as f32 / 255.0);
+    c.fill_rect(x, y, SWATCH_W_MM, SWATCH_H_MM, rgb(r, g, b));
+    c.rect(x, y, SWATCH_W_MM, SWATCH_H_MM, 0.4, grey(0.3));
+    let tx = x + SWATCH_W_MM + 3.0;
+    let lh = line_h(fs);
+    let [l, a, bb] = p.lab;
+    let d = p
+        .thickness_mm
+        .map_or("semi-infinite".to_string(), |d| format!("{d} mm thick"));
+    c.text(
+        tx,
+        y + 3.2,
+        fs,
+        &format!("Predicted L* {l:.1}   a* {a:.1}   b* {bb:.1}   ({d})"),
+    );
+    let hex = format!(
+        "sRGB #{:02x}{:02x}{:02x}{}",
+        p.srgb_u8[0],
+        p.srgb_u8[1],
+        p.srgb_u8[2],
+        if p.in_srgb_gamut {
+            ""
+        } else {
+            ", outside the sRGB gamut: swatch clipped"
+        }
+    );
+    c.text_coloured(tx, y + 3.2 + lh, fs - 0.5, &hex, grey(0.3));
+    let mfp: Vec<String> = p
+        .mean_free_path_mm
+        .iter()
+        .map(|(band, mm)| format!("{band} {mm:.2} mm"))
+        .collect();
+    c.text(
+        tx,
+        y + 3.2 + 2.0 * lh,
+        fs - 0.5,
+        &format!("Mean free path 1/σ′ₜ: {}", mfp.join(", ")),
+    );
+    c.y_mm += SWATCH_H_MM + 3.0;
 }

@@ -10,6 +10,7 @@ use toml::Spanned;
 
 use crate::canvas::Paper;
 use crate::error::{Result, SheetError};
+use crate::logo::LogoImage;
 
 /// Built-in copies of the repository's templates, used when no template file is given.
 pub const DEFAULT_PROTOCOL: &str = include_str!("../../../templates/protocol.toml");
@@ -57,9 +58,29 @@ pub struct Lab {
     pub name: String,
     #[serde(default)]
     pub address: String,
-    /// A short mark printed in a box at the top left (the lab's logo as text).
+    /// A short mark printed in a box at the top left (the lab's logo as text); used when no
+    /// `logo` image is given.
     #[serde(default)]
     pub logo_text: String,
+    /// The lab's logo, a PNG or JPEG file, relative to the template file.
+    #[serde(default)]
+    pub logo: Option<Spanned<String>>,
+    /// Height of the printed logo, mm (its width follows the image's aspect ratio, at most
+    /// `logo_max_width_mm`).
+    #[serde(default = "default_logo_height")]
+    pub logo_height_mm: f32,
+    #[serde(default = "default_logo_max_width")]
+    pub logo_max_width_mm: f32,
+    /// The decoded `logo`, filled in when the template loads.
+    #[serde(skip)]
+    pub logo_image: Option<std::sync::Arc<LogoImage>>,
+}
+
+fn default_logo_height() -> f32 {
+    14.0
+}
+fn default_logo_max_width() -> f32 {
+    45.0
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -154,7 +175,7 @@ fn line_of(src: &str, offset: usize) -> usize {
 fn parse_toml<T: for<'de> Deserialize<'de>>(src: &str, file: &str) -> Result<T> {
     toml::from_str(src).map_err(|e| SheetError::Template {
         file: file.to_string(),
-        line: e.span().map(|s| line_of(src, s.start)).unwrap_or(0),
+        line: e.span().map(|s| line_of(src, s.start)).unwrap_or(1),
         message: e.message().to_string(),
     })
 }
@@ -189,11 +210,46 @@ fn check_paper(src: &str, file: &str, paper: &Spanned<String>) -> Result<Paper> 
 }
 
 impl ProtocolTemplate {
-    /// Parse and check a protocol template; `file` names it in errors.
+    /// Parse and check a protocol template; `file` names it in errors, and a `logo` path is
+    /// read relative to `file`'s directory.
     pub fn parse(src: &str, file: &str) -> Result<ProtocolTemplate> {
         let mut t: ProtocolTemplate = parse_toml(src, file)?;
         t.file = file.to_string();
         t.paper = Some(check_paper(src, file, &t.page.paper)?);
+        // Notes and cell details print 1.5 pt below the base size; keep them readable.
+        let min_base = crate::tree::MIN_FONT_PT + 1.5;
+        if !(t.page.font_size_pt >= min_base && t.page.font_size_pt <= 14.0) {
+            return Err(SheetError::Template {
+                file: file.to_string(),
+                line: src
+                    .find("font_size_pt")
+                    .map(|o| line_of(src, o))
+                    .unwrap_or(1),
+                message: format!(
+                    "font_size_pt {} is outside {min_base}..=14 pt (the smallest text on the sheet is 1.5 pt below it and must stay at or above {} pt)",
+                    t.page.font_size_pt,
+                    crate::tree::MIN_FONT_PT
+                ),
+            });
+        }
+        if let Some(logo) = &t.lab.logo {
+            let line = line_of(src, logo.span().start);
+            let dir = Path::new(file).parent().unwrap_or(Path::new(""));
+            let path = dir.join(logo.get_ref());
+            let img = LogoImage::read(&path).map_err(|message| SheetError::Template {
+                file: file.to_string(),
+                line,
+                message: format!("logo: {message}"),
+            })?;
+            if !(t.lab.logo_height_mm > 0.0 && t.lab.logo_max_width_mm > 0.0) {
+                return Err(SheetError::Template {
+                    file: file.to_string(),
+                    line,
+                    message: "logo_height_mm and logo_max_width_mm must be positive".into(),
+                });
+            }
+            t.lab.logo_image = Some(std::sync::Arc::new(img));
+        }
         check_fields(
             src,
             file,

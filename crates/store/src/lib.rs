@@ -14,6 +14,8 @@ pub mod domain;
 pub mod error;
 pub mod mass;
 pub mod open;
+pub mod pigment_sets;
+pub mod replicas;
 
 mod containers;
 mod materials;
@@ -31,6 +33,8 @@ pub use csv_io::ImportSummary;
 pub use domain::*;
 pub use error::{Result, StoreError};
 pub use open::{OpenReport, MIGRATIONS};
+pub use pigment_sets::{PigmentSetId, PigmentSetInfo, StoredPigmentSet, TargetId};
+pub use replicas::{FittingSample, FittingSamples, NewReplica, Replica};
 
 /// An open lab database.
 pub struct Store {

@@ -37,15 +37,11 @@ pub fn render(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
         .iter()
         .map(|c| {
             ListItem::new(format!(
-                "{:<14} {:<12} {:>10.2} g {}",
-                c.label,
-                c.kind.as_str(),
+                "{:<17} {:<9} {:>6.1} g {}",
+                fit_width(&c.label, 17),
+                short_kind(c.kind),
                 c.mass_g,
-                if c.state.as_str() == "open" {
-                    ""
-                } else {
-                    c.state.as_str()
-                }
+                short_state(c)
             ))
         })
         .collect();
@@ -79,9 +75,15 @@ pub fn render(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
             c.made_by.as_deref().unwrap_or("-"),
             c.created.format("%Y-%m-%d")
         )),
-        Line::from(""),
-        Line::styled("Composition", Style::default().fg(theme.accent())),
     ];
+    if let Some(n) = &c.note {
+        lines.push(Line::styled(n.clone(), theme.dim()));
+    }
+    lines.push(Line::from(""));
+    lines.push(Line::styled(
+        "Composition",
+        Style::default().fg(theme.accent()),
+    ));
     for m in &c.components {
         lines.push(Line::from(format!(
             "  {:<18} {:>12.6} g  {:>12}  ({})",
@@ -143,4 +145,38 @@ pub fn render(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
             .block(panel("Details")),
         right,
     );
+}
+
+/// `s` cut to `n` characters, an ellipsis marking the cut.
+fn fit_width(s: &str, n: usize) -> String {
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        let mut t: String = s.chars().take(n - 1).collect();
+        t.push('…');
+        t
+    }
+}
+
+/// Container kinds in the list's narrow column.
+fn short_kind(k: tintlab_store::ContainerKind) -> &'static str {
+    use tintlab_store::ContainerKind::*;
+    match k {
+        MasterBatch => "master",
+        Dilution => "dilution",
+        BaseStock => "base",
+        FinalMix => "final mix",
+        CuredSample => "sample",
+    }
+}
+
+/// The state when it is not the kind's usual one (open stock, a cured sample).
+fn short_state(c: &tintlab_store::Container) -> &'static str {
+    use tintlab_store::{ContainerKind, ContainerState};
+    match (c.kind, c.state) {
+        (_, ContainerState::Open) | (ContainerKind::CuredSample, ContainerState::Cured) => "",
+        (_, ContainerState::Cured) => "cured",
+        (_, ContainerState::UsedUp) => "used",
+        (_, ContainerState::Discarded) => "gone",
+    }
 }

@@ -4,9 +4,12 @@
 
 mod bench;
 mod big;
+mod editor;
+mod history;
 mod inventory;
 mod measurements;
 mod other;
+mod pigments;
 mod plan;
 mod today;
 
@@ -22,40 +25,57 @@ use super::app::App;
 pub const MIN_WIDTH: u16 = 80;
 pub const MIN_HEIGHT: u16 = 24;
 
-/// Colours: truecolor when the terminal says so (COLORTERM), the 16 named colours otherwise.
+/// Colours: truecolor when the terminal says so (COLORTERM), else the nearest colours of the
+/// xterm 256-colour palette.
 #[derive(Debug, Clone, Copy)]
 pub struct Theme {
     pub truecolor: bool,
 }
 
+/// The xterm 256-colour palette entry nearest to (r, g, b): the 6x6x6 colour cube (levels 0,
+/// 95, 135, 175, 215, 255) or the 24-step grey ramp (8 + 10 k), whichever is closer.
+pub fn nearest_256(r: u8, g: u8, b: u8) -> Color {
+    const LEVELS: [i32; 6] = [0, 95, 135, 175, 215, 255];
+    let near = |v: u8| {
+        (0..6)
+            .min_by_key(|i| (LEVELS[*i] - v as i32).abs())
+            .unwrap_or(0)
+    };
+    let (ri, gi, bi) = (near(r), near(g), near(b));
+    let d2 = |x: [i32; 3]| {
+        (x[0] - r as i32).pow(2) + (x[1] - g as i32).pow(2) + (x[2] - b as i32).pow(2)
+    };
+    let cube = d2([LEVELS[ri], LEVELS[gi], LEVELS[bi]]);
+    let mean = (r as f64 + g as f64 + b as f64) / 3.0;
+    let k = ((mean - 8.0) / 10.0).round().clamp(0.0, 23.0) as i32;
+    let grey = 8 + 10 * k;
+    if d2([grey; 3]) < cube {
+        Color::Indexed(232 + k as u8)
+    } else {
+        Color::Indexed(16 + 36 * ri as u8 + 6 * gi as u8 + bi as u8)
+    }
+}
+
 impl Theme {
-    pub fn good(self) -> Color {
+    /// (r, g, b) as is on truecolor terminals, else its nearest 256-colour entry.
+    pub fn rgb(self, r: u8, g: u8, b: u8) -> Color {
         if self.truecolor {
-            Color::Rgb(80, 200, 120)
+            Color::Rgb(r, g, b)
         } else {
-            Color::Green
+            nearest_256(r, g, b)
         }
+    }
+    pub fn good(self) -> Color {
+        self.rgb(80, 200, 120)
     }
     pub fn warn(self) -> Color {
-        if self.truecolor {
-            Color::Rgb(230, 180, 60)
-        } else {
-            Color::Yellow
-        }
+        self.rgb(230, 180, 60)
     }
     pub fn bad(self) -> Color {
-        if self.truecolor {
-            Color::Rgb(230, 80, 70)
-        } else {
-            Color::Red
-        }
+        self.rgb(230, 80, 70)
     }
     pub fn accent(self) -> Color {
-        if self.truecolor {
-            Color::Rgb(110, 170, 240)
-        } else {
-            Color::Cyan
-        }
+        self.rgb(110, 170, 240)
     }
     pub fn dim(self) -> Style {
         Style::default().fg(Color::DarkGray)
@@ -109,9 +129,9 @@ pub fn render(f: &mut Frame, app: &App) {
         Screen::Today => today::render(f, body, app, theme),
         Screen::Inventory => inventory::render(f, body, app, theme),
         Screen::Measurements => measurements::render(f, body, app, theme),
-        Screen::Pigments => other::pigments(f, body, app, theme),
+        Screen::Pigments => pigments::render(f, body, app, theme),
         Screen::Targets => other::targets(f, body, app, theme),
-        Screen::Editor => other::editor(f, body, app, theme),
+        Screen::Editor => editor::render(f, body, app, theme),
         Screen::Plan => plan::render(f, body, app, theme),
         Screen::Bench => bench::render(f, body, app, theme),
     }
@@ -129,6 +149,17 @@ fn render_status(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
     ])
     .areas(area);
     let mut spans = vec![];
+    if let Some(t) = &app.task {
+        spans.push(Span::styled(
+            format!(
+                " working: {} ({}, {:.1} s, x cancels) ",
+                t.name,
+                t.count_text(),
+                t.elapsed_s
+            ),
+            Style::default().fg(theme.warn()),
+        ));
+    }
     if let Some(job) = &app.job {
         spans.push(Span::styled(
             format!(
@@ -169,10 +200,28 @@ pub fn screen_keys(screen: Screen) -> Vec<(Action, &'static str)> {
             (Action::FitStartRight, "fit range start one point right"),
             (Action::FitEndLeft, "fit range end one point left"),
             (Action::FitEndRight, "fit range end one point right"),
+            (Action::Fit, "fit the model over the (moved) fit range"),
+            (
+                Action::ImportFile,
+                "import a capture folder, capture.toml, profile .csv or .json",
+            ),
+            (
+                Action::SaveResult,
+                "store the import (as a target or on a sample)",
+            ),
+            (Action::CancelJob, "cancel the running import or fit"),
+            (Action::Back, "close the prompt"),
         ],
         Screen::Pigments => vec![
-            (Action::Up, "previous pigment"),
-            (Action::Down, "next pigment"),
+            (Action::Up, "previous database sample"),
+            (Action::Down, "next database sample"),
+            (
+                Action::Fit,
+                "refit the pigment set from the dilution database",
+            ),
+            (Action::CancelJob, "cancel the running refit"),
+            (Action::SaveResult, "store the refitted set and use it"),
+            (Action::Back, "discard the refitted set"),
         ],
         Screen::Targets => vec![
             (Action::Up, "previous target"),
@@ -183,14 +232,8 @@ pub fn screen_keys(screen: Screen) -> Vec<(Action, &'static str)> {
             ),
             (Action::CancelJob, "cancel the running computation"),
         ],
-        Screen::Editor => vec![],
-        Screen::Plan => vec![
-            (Action::Up, "previous plan"),
-            (Action::Down, "next plan"),
-            (Action::Left, "previous step"),
-            (Action::Right, "next step"),
-            (Action::Select, "weigh this plan at the bench"),
-        ],
+        Screen::Editor => editor::keys(),
+        Screen::Plan => crate::tui::plan::keys(),
         Screen::Bench => vec![
             (Action::Tare, "tare the balance"),
             (Action::SimPour, "simulated balance: pour the target amount"),
@@ -201,6 +244,14 @@ pub fn screen_keys(screen: Screen) -> Vec<(Action, &'static str)> {
             (
                 Action::ConfirmOverride,
                 "record it although outside tolerance (flagged)",
+            ),
+            (
+                Action::AcceptProposal,
+                "stuck step: take the re-optimised remaining amounts",
+            ),
+            (
+                Action::DeclineProposal,
+                "stuck step: decline, go on with the best rescaling",
             ),
         ],
     };

@@ -1,83 +1,14 @@
-//! The Pigments, Targets and Editor screens.
+//! The Targets screen (Pigments: pigments.rs, Editor: editor.rs).
 
-use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::layout::Rect;
 use ratatui::style::Style;
 use ratatui::text::Line;
-use ratatui::widgets::{Paragraph, Row, Table, Wrap};
+use ratatui::widgets::{Paragraph, Wrap};
 use ratatui::Frame;
 use tintlab_model::BANDS;
 
 use super::{panel, percent, Theme};
 use crate::tui::app::App;
-
-pub fn pigments(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
-    let Some(set) = app.lab.pigment_sets.first() else {
-        f.render_widget(
-            Paragraph::new("No pigment set in this lab.").block(panel("Pigments")),
-            area,
-        );
-        return;
-    };
-    let [table_a, info_a] =
-        Layout::vertical([Constraint::Min(8), Constraint::Length(6)]).areas(area);
-    let mut header = vec!["pigment".to_string()];
-    for b in BANDS {
-        header.push(format!("σs' {}", b.name()));
-    }
-    for b in BANDS {
-        header.push(format!("σa {}", b.name()));
-    }
-    let rows: Vec<Row> = set
-        .pigments
-        .iter()
-        .enumerate()
-        .map(|(i, (name, c))| {
-            let mut cells = vec![name.clone()];
-            cells.extend(c.sigma_s.iter().chain(&c.sigma_a).map(|v| coefficient(*v)));
-            let row = Row::new(cells);
-            if i == app.pigment_selected {
-                row.style(theme.selected())
-            } else {
-                row
-            }
-        })
-        .collect();
-    let widths = std::iter::once(Constraint::Length(8))
-        .chain(std::iter::repeat_n(Constraint::Length(11), 10))
-        .collect::<Vec<_>>();
-    f.render_widget(
-        Table::new(rows, widths)
-            .header(Row::new(header).style(Style::default().fg(theme.accent())))
-            .block(panel(format!(
-                "Pigment set {} (coefficients in {})",
-                set.name, set.units
-            ))),
-        table_a,
-    );
-    let info = vec![
-        Line::from(format!("refractive index η {:.2}   cure limit {} total pigment", set.eta, percent(set.max_total_fraction))),
-        Line::from(set.source.clone().unwrap_or_default()),
-        Line::styled(
-            "Refitting from the lab's sample database is not wired into the app yet: use `tintlab` fit commands when they land.",
-            theme.dim(),
-        ),
-    ];
-    f.render_widget(
-        Paragraph::new(info)
-            .wrap(Wrap { trim: true })
-            .block(panel("About")),
-        info_a,
-    );
-}
-
-/// A coefficient with three significant digits for the small ones (base silicone: 0.021).
-fn coefficient(v: f64) -> String {
-    if v == 0.0 || v.abs() >= 10.0 {
-        format!("{v:.1}")
-    } else {
-        format!("{v:.3}")
-    }
-}
 
 pub fn targets(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
     let right = super::target_list(
@@ -174,24 +105,23 @@ pub fn targets(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
             }
         },
     }
+    // The target's replicas, when it has any (issue 13): history table and distance plot.
+    let right = match app.lab.target_history.get(&m.name) {
+        Some(rows) if !rows.is_empty() => {
+            let [top, bottom] = ratatui::layout::Layout::vertical([
+                ratatui::layout::Constraint::Min(8),
+                ratatui::layout::Constraint::Length(super::history::wanted_height(rows)),
+            ])
+            .areas(right);
+            super::history::history(f, bottom, &m.name, rows, theme);
+            top
+        }
+        _ => right,
+    };
     f.render_widget(
         Paragraph::new(lines)
             .wrap(Wrap { trim: false })
             .block(panel("Target and recipe")),
         right,
-    );
-}
-
-pub fn editor(f: &mut Frame, area: Rect, _app: &App, theme: Theme) {
-    let lines = vec![
-        Line::from("The appearance editor (colour and translucency variations, issue 10) is not in the app yet."),
-        Line::from(""),
-        Line::styled("Its colour pipeline lives in crates/color; the variations and previews are still being built.", theme.dim()),
-    ];
-    f.render_widget(
-        Paragraph::new(lines)
-            .wrap(Wrap { trim: true })
-            .block(panel("Editor")),
-        area,
     );
 }

@@ -27,7 +27,7 @@ pub fn render(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
     for p in app.lab.plans.iter().filter(|p| p.is_open()) {
         let (done, total) = (p.done_steps(), p.total_steps());
         let width = 20usize;
-        let filled = if total == 0 { 0 } else { done * width / total };
+        let filled = (done * width).checked_div(total).unwrap_or(0);
         plans.push(Line::from(format!(
             "#{} {}  [{}]",
             p.summary.id, p.summary.name, p.summary.status

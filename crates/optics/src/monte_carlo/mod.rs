@@ -27,7 +27,7 @@ use crate::error::{check_range, OpticsError};
 use crate::fresnel;
 pub(crate) use rng::mix64;
 pub use stats::BatchTally;
-use transport::{Kernel, NextEvent};
+use transport::{Binning, Kernel, NextEvent};
 
 /// Bumped whenever a change alters the simulated numbers for a given seed (stored in tables).
 pub const SIMULATOR_VERSION: u32 = 1;
@@ -152,6 +152,65 @@ pub struct ProfileGrid {
     pub r_max_mm: f64,
 }
 
+/// Geometric radial bins of R_d(r): `n_radii` annuli centred (geometrically) on
+/// r_k = r_min q^k, k = 0 .. n_radii - 1, q = (r_max / r_min)^(1 / (n_radii - 1)); annulus k is
+/// `[r_k q^-1/2, r_k q^1/2)`. Escapes inside r_min q^-1/2 or beyond r_max q^1/2 are not tallied.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LogProfileGrid {
+    pub n_radii: usize,
+    pub r_min_mm: f64,
+    pub r_max_mm: f64,
+}
+
+impl LogProfileGrid {
+    /// Ratio q of consecutive radii (1 for a single annulus, whose width is then r_max / r_min).
+    pub fn ratio(&self) -> f64 {
+        if self.n_radii > 1 {
+            (self.r_max_mm / self.r_min_mm).powf(1.0 / (self.n_radii - 1) as f64)
+        } else {
+            self.r_max_mm / self.r_min_mm
+        }
+    }
+
+    /// The geometric centres r_k, mm.
+    pub fn radii_mm(&self) -> Vec<f64> {
+        let q = self.ratio();
+        if self.n_radii == 1 {
+            return vec![(self.r_min_mm * self.r_max_mm).sqrt()];
+        }
+        (0..self.n_radii)
+            .map(|k| self.r_min_mm * q.powi(k as i32))
+            .collect()
+    }
+
+    /// Annulus edges, mm (`n_radii + 1` of them).
+    pub fn edges_mm(&self) -> Vec<f64> {
+        if self.n_radii == 1 {
+            return vec![self.r_min_mm, self.r_max_mm];
+        }
+        let q = self.ratio();
+        let e0 = self.r_min_mm / q.sqrt();
+        (0..=self.n_radii).map(|k| e0 * q.powi(k as i32)).collect()
+    }
+
+    fn validate(&self) -> Result<(), OpticsError> {
+        let ok = self.n_radii >= 1
+            && self.n_radii <= 100_000
+            && self.r_min_mm.is_finite()
+            && self.r_max_mm.is_finite()
+            && self.r_min_mm > 0.0
+            && self.r_max_mm > self.r_min_mm;
+        if ok {
+            Ok(())
+        } else {
+            Err(OpticsError::Other(format!(
+                "log profile grid {} radii from {} mm to {} mm: need 1 to 100000 radii and 0 < r_min < r_max, finite                  (a single annulus spans r_min .. r_max)",
+                self.n_radii, self.r_min_mm, self.r_max_mm
+            )))
+        }
+    }
+}
+
 /// How much to simulate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
@@ -163,6 +222,11 @@ pub struct Settings {
     /// Device source only: also estimate f_r by plain binning of the packets escaping within this
     /// half-angle (degrees, in air) of the normal. A check on the next-event estimator.
     pub cone_half_angle_deg: Option<f64>,
+    /// Tally the radial profile in geometric annuli instead (at most one of the two profiles).
+    pub log_profile: Option<LogProfileGrid>,
+    /// Normal source only: spread the entry point uniformly over a disk of this diameter (mm)
+    /// centred at the origin, like the device's fibre in contact; profiles are about the centre.
+    pub source_disk_diameter_mm: Option<f64>,
 }
 
 impl Settings {
@@ -172,6 +236,8 @@ impl Settings {
             seed,
             profile: None,
             cone_half_angle_deg: None,
+            log_profile: None,
+            source_disk_diameter_mm: None,
         }
     }
 }
@@ -224,6 +290,18 @@ impl RadialProfile {
     }
 }
 
+/// R_d(r) in geometric annuli: the mean over each annulus (1/mm^2), per unit incident power.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LogRadialProfile {
+    pub grid: LogProfileGrid,
+    /// Geometric centres of the annuli, mm.
+    pub r_mm: Vec<f64>,
+    /// Annulus edges, mm (one more than the radii).
+    pub edges_mm: Vec<f64>,
+    pub value_per_mm2: Vec<f64>,
+    pub std_error_per_mm2: Vec<f64>,
+}
+
 /// Everything a run estimates, per unit incident power.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct McResult {
@@ -239,6 +317,7 @@ pub struct McResult {
     pub absorbed: Estimate,
     pub device: Option<DeviceResult>,
     pub profile: Option<RadialProfile>,
+    pub log_profile: Option<LogRadialProfile>,
 }
 
 /// Launch geometry and exact specular part of a source.
@@ -261,6 +340,7 @@ pub struct Simulation {
     source: Source,
     specular: f64,
     profile: Option<ProfileGrid>,
+    log_profile: Option<LogProfileGrid>,
     cone_half_angle_deg: Option<f64>,
     kernel: Kernel,
 }
@@ -274,8 +354,8 @@ impl Simulation {
     ) -> Result<Self, OpticsError> {
         slab.validate()?;
         let tau = slab.optical_thickness();
-        let (bin_mfp, bins) = match profile {
-            None => (1.0, 0),
+        let (binning, bins) = match profile {
+            None => (Binning::Uniform { width_mfp: 1.0 }, 0),
             Some(g) => {
                 if !(g.dr_mm.is_finite() && g.dr_mm > 0.0) {
                     return Err(OpticsError::InvalidParameter {
@@ -299,7 +379,12 @@ impl Simulation {
                         g.r_max_mm, g.dr_mm
                     )));
                 }
-                (g.dr_mm * slab.sigma_t_per_mm, bins as usize)
+                (
+                    Binning::Uniform {
+                        width_mfp: g.dr_mm * slab.sigma_t_per_mm,
+                    },
+                    bins as usize,
+                )
             }
         };
         let cone_min_cos_in = match (source, cone_half_angle_deg) {
@@ -338,14 +423,16 @@ impl Simulation {
             launch_weight: 1.0 - specular,
             next_event,
             cone_min_cos_in,
-            bin_mfp,
+            binning,
             bins,
+            disk_radius_mfp: 0.0,
         };
         Ok(Self {
             slab,
             source,
             specular,
             profile,
+            log_profile: None,
             cone_half_angle_deg,
             kernel,
         })
@@ -353,6 +440,46 @@ impl Simulation {
 
     pub fn slab(&self) -> &Slab {
         &self.slab
+    }
+
+    /// Tally the profile in geometric annuli (replaces no uniform profile: ask for one or the other).
+    pub fn with_log_profile(mut self, grid: LogProfileGrid) -> Result<Self, OpticsError> {
+        grid.validate()?;
+        if self.profile.is_some() {
+            return Err(OpticsError::Other(
+                "ask for either the uniform-bin profile or the geometric-annulus profile, not both"
+                    .into(),
+            ));
+        }
+        let edges = grid.edges_mm();
+        let s = self.slab.sigma_t_per_mm;
+        let ratio = edges[1] / edges[0];
+        self.kernel.binning = Binning::Geometric {
+            ln_first_edge: (edges[0] * s).ln(),
+            inv_ln_ratio: 1.0 / ratio.ln(),
+        };
+        self.kernel.bins = grid.n_radii;
+        self.log_profile = Some(grid);
+        Ok(self)
+    }
+
+    /// Spread the entry point of the normal beam uniformly over a disk of `diameter_mm`.
+    pub fn with_source_disk(mut self, diameter_mm: f64) -> Result<Self, OpticsError> {
+        if self.source != Source::NormalPencil {
+            return Err(OpticsError::Other(
+                "the source disk is defined for the normal source only (the fibre in contact)"
+                    .into(),
+            ));
+        }
+        if !(diameter_mm.is_finite() && diameter_mm > 0.0) {
+            return Err(OpticsError::InvalidParameter {
+                name: "source_disk_diameter_mm",
+                value: diameter_mm,
+                expected: "the fibre diameter must be a finite number > 0 mm (the device's: 1 mm)",
+            });
+        }
+        self.kernel.disk_radius_mfp = 0.5 * diameter_mm * self.slab.sigma_t_per_mm;
+        Ok(self)
     }
 
     /// Photons `first .. first + count` of the run keyed by `seed`, on the calling thread.
@@ -441,7 +568,27 @@ impl Simulation {
                 dr_mm: g.dr_mm,
             }
         });
+        let log_profile = self.log_profile.map(|g| {
+            let edges_mm = g.edges_mm();
+            let mut value = Vec::with_capacity(g.n_radii);
+            let mut se = Vec::with_capacity(g.n_radii);
+            for i in 0..g.n_radii {
+                let area_mm2 =
+                    std::f64::consts::PI * (edges_mm[i + 1].powi(2) - edges_mm[i].powi(2));
+                let e = est(&|t| t.profile[i]);
+                value.push(e.value / area_mm2);
+                se.push(e.std_error / area_mm2);
+            }
+            LogRadialProfile {
+                grid: g,
+                r_mm: g.radii_mm(),
+                edges_mm,
+                value_per_mm2: value,
+                std_error_per_mm2: se,
+            }
+        });
         McResult {
+            log_profile,
             source: self.source,
             photons,
             seed,
@@ -462,11 +609,17 @@ pub fn simulate(slab: &Slab, source: Source, settings: &Settings) -> Result<McRe
             "photons = 0: simulate at least one photon packet".into(),
         ));
     }
-    Simulation::new(
+    let mut sim = Simulation::new(
         *slab,
         source,
         settings.profile,
         settings.cone_half_angle_deg,
-    )?
-    .run(settings.photons, settings.seed)
+    )?;
+    if let Some(g) = settings.log_profile {
+        sim = sim.with_log_profile(g)?;
+    }
+    if let Some(d) = settings.source_disk_diameter_mm {
+        sim = sim.with_source_disk(d)?;
+    }
+    sim.run(settings.photons, settings.seed)
 }

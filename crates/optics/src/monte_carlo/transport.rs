@@ -92,9 +92,44 @@ pub(crate) struct Kernel {
     pub next_event: Option<NextEvent>,
     /// Internal cosine above which an escaping packet lands in the camera cone.
     pub cone_min_cos_in: Option<f64>,
-    /// Radial bin width in mean free paths, and the number of bins (0 = no profile).
-    pub bin_mfp: f64,
+    /// How escape radii map to profile bins, and the number of bins (0 = no profile).
+    pub binning: Binning,
     pub bins: usize,
+    /// Radius (mean free paths) of the disk the entry point is spread over uniformly (0: pencil).
+    pub disk_radius_mfp: f64,
+}
+
+/// Radial bins of the profile tally, in mean free paths.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Binning {
+    /// `[i w, (i + 1) w)`.
+    Uniform { width_mfp: f64 },
+    /// `[e0 q^i, e0 q^(i+1))`: index floor((ln r - ln e0) / ln q); radii below e0 are not tallied.
+    Geometric {
+        ln_first_edge: f64,
+        inv_ln_ratio: f64,
+    },
+}
+
+impl Binning {
+    /// Bin of an escape at radius `r_mfp`, `usize::MAX` when below the first edge.
+    #[inline]
+    fn index(&self, r_mfp: f64) -> usize {
+        match *self {
+            Binning::Uniform { width_mfp } => (r_mfp / width_mfp) as usize,
+            Binning::Geometric {
+                ln_first_edge,
+                inv_ln_ratio,
+            } => {
+                let x = (r_mfp.ln() - ln_first_edge) * inv_ln_ratio;
+                if x >= 0.0 {
+                    x as usize
+                } else {
+                    usize::MAX
+                }
+            }
+        }
+    }
 }
 
 impl Kernel {
@@ -122,6 +157,19 @@ impl Kernel {
         let tau = self.tau;
         let mut w = self.launch_weight;
         let (mut x, mut y, mut z) = (0.0f64, 0.0f64, 0.0f64);
+        if XY && self.disk_radius_mfp > 0.0 {
+            // Entry point uniform over the disk: radius sqrt(u) a (area-uniform), angle by
+            // rejection from the square (no trigonometry).
+            loop {
+                let a = 2.0 * rng.uniform() - 1.0;
+                let b = 2.0 * rng.uniform() - 1.0;
+                if a * a + b * b < 1.0 {
+                    x = a * self.disk_radius_mfp;
+                    y = b * self.disk_radius_mfp;
+                    break;
+                }
+            }
+        }
         let (mut ux, mut uy, mut uz) = (self.launch_ux, 0.0f64, self.launch_uz);
         let absorb = 1.0 - self.albedo;
         loop {
@@ -157,7 +205,7 @@ impl Kernel {
                     }
                     if XY {
                         let r_mfp = (x * x + y * y).sqrt();
-                        let bin = (r_mfp / self.bin_mfp) as usize;
+                        let bin = self.binning.index(r_mfp);
                         if bin < self.bins {
                             t.profile[bin] += w;
                         }

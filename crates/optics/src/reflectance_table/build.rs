@@ -13,6 +13,7 @@ use super::{
 };
 use crate::error::OpticsError;
 use crate::monte_carlo::{mix64, Estimate, Simulation, Slab, Source, SIMULATOR_VERSION};
+use crate::profile_table::{LogRadii, ProfileTable};
 
 /// What to build. The defaults are the shipped tables.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,6 +33,15 @@ pub struct BuildSpec {
     pub max_batches: u64,
     pub target_relative_se: f64,
     pub absolute_se_floor: f64,
+    /// Radii of the normal beam's radial profiles tallied in the `normal_diffuse_sce` runs (issue
+    /// 12); `None` builds totals only.
+    pub profile_radii: Option<LogRadii>,
+    /// Photons every `normal_diffuse_sce` cell runs at least when it tallies profiles. 0 (the
+    /// shipped build): the totals' stopping rule alone, which gives bright thick cells as few as
+    /// 32k photons (shipped table: median relative SE of the entries within 5 mfp 2-4.5 % per
+    /// albedo row). Raising it is expensive exactly there (many scatterings per photon): 2^20
+    /// costs well over 10x the build.
+    pub profile_min_photons: u64,
 }
 
 impl Default for BuildSpec {
@@ -51,6 +61,8 @@ impl Default for BuildSpec {
             max_batches: 8192,
             target_relative_se: 0.003,
             absolute_se_floor: 2e-5,
+            profile_radii: Some(LogRadii::default()),
+            profile_min_photons: 0,
         }
     }
 }
@@ -104,6 +116,8 @@ struct Cell {
     value: f64,
     std_error: f64,
     photons: u64,
+    /// Annulus means and standard errors of the radial profile (normal source, if asked).
+    profile: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 fn simulate_cell(
@@ -112,15 +126,23 @@ fn simulate_cell(
     slab: Slab,
     seed: u64,
 ) -> Result<Cell, OpticsError> {
-    let sim = Simulation::new(slab, source_of(c), None, None)?;
+    let mut sim = Simulation::new(slab, source_of(c), None, None)?;
+    let mut min_batches = spec.min_batches.max(2);
+    if let (Convention::NormalDiffuseSce, Some(radii)) = (c, spec.profile_radii) {
+        sim = sim.with_log_profile(radii.mc_grid())?;
+        min_batches = min_batches
+            .max(spec.profile_min_photons.div_ceil(spec.batch_photons))
+            .min(spec.max_batches);
+    }
     let mut tallies = Vec::new();
-    let mut target_batches = spec.min_batches.max(2);
+    let mut target_batches = min_batches;
     loop {
         while (tallies.len() as u64) < target_batches {
             let b = tallies.len() as u64;
             tallies.push(sim.batch(seed, b * spec.batch_photons, spec.batch_photons));
         }
-        let e = estimate_of(c, &sim.summarize(&tallies, seed));
+        let summary = sim.summarize(&tallies, seed);
+        let e = estimate_of(c, &summary);
         let goal = (spec.target_relative_se * e.value).max(spec.absolute_se_floor);
         let have = tallies.len() as u64;
         if e.std_error <= goal || have >= spec.max_batches {
@@ -128,6 +150,9 @@ fn simulate_cell(
                 value: e.value,
                 std_error: e.std_error,
                 photons: have * spec.batch_photons,
+                profile: summary
+                    .log_profile
+                    .map(|p| (p.value_per_mm2, p.std_error_per_mm2)),
             });
         }
         // Predict the batches that reach the goal (error ~ 1/sqrt(n)), with a margin, and grow at
@@ -158,6 +183,9 @@ pub fn build(
         ));
     }
     spec.slab(0.5, Some(1.0)).validate()?;
+    if let Some(r) = &spec.profile_radii {
+        r.validate()?;
+    }
     let started = std::time::Instant::now();
     // Expensive cells (thick, high albedo) first, so the parallel tail is short.
     let mut cells: Vec<(Convention, usize, usize)> = Convention::ALL
@@ -194,14 +222,24 @@ pub fn build(
             },
         );
     }
+    let n_r = spec.profile_radii.map(|r| r.n_radii).unwrap_or(0);
+    let mut profile_mean = vec![vec![vec![0.0; n_r]; grid.n_tau]; grid.n_albedo];
+    let mut profile_se = profile_mean.clone();
     for (&(c, i, j), r) in cells.iter().zip(results) {
         let cell = r?;
+        if let Some((mean, se)) = cell.profile {
+            profile_mean[i][j] = mean;
+            profile_se[i][j] = se;
+        }
         let t = tables.get_mut(&c).expect("both conventions");
         t.reflectance[i][j] = cell.value;
         t.std_error[i][j] = cell.std_error;
         t.photons[i][j] = cell.photons;
     }
-    Ok(ReflectanceTables {
+    let profiles = spec
+        .profile_radii
+        .map(|radii| ProfileTable::from_cells(radii, profile_mean, profile_se));
+    let t = ReflectanceTables {
         format: FORMAT_NAME.to_string(),
         format_version: FORMAT_VERSION,
         simulator_version: SIMULATOR_VERSION,
@@ -224,8 +262,11 @@ pub fn build(
             created,
         },
         tables,
+        profiles,
         scaled_cache: Default::default(),
-    })
+    };
+    t.validate()?;
+    Ok(t)
 }
 
 /// One re-simulated table entry.

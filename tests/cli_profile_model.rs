@@ -1,0 +1,126 @@
+//! `--profile-model qd|mc` (issue 12) on the commands that predict or fit appearance: accepted,
+//! passed through, and recorded as "profile_model" in their JSON results; bad values refused.
+
+use std::path::Path;
+use std::process::Command;
+
+fn tintlab(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_tintlab"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .env(
+            "TINTLAB_LOG_FILE",
+            std::env::temp_dir().join("tintlab-cli-profile-model.log"),
+        )
+        .output()
+        .unwrap()
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let o = tintlab(args);
+    assert!(
+        o.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn every_fitting_command_records_its_profile_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).display().to_string();
+    for pm in ["qd", "mc"] {
+        // Single-sample fit.
+        let f = json(&[
+            "measure",
+            "fit",
+            "data/examples/measurement.json",
+            "--profile-model",
+            pm,
+            "--json",
+        ]);
+        assert_eq!(f["profile_model"], pm, "{f}");
+        let a = f["bands"]["green"]["albedo"].as_f64().unwrap();
+        assert!(a > 0.9 && a < 1.0, "{pm}: albedo {a}");
+        // Database, pigment fit, recipe.
+        let db = p(&format!("db-{pm}.json"));
+        let set = p(&format!("set-{pm}.json"));
+        json(&[
+            "simulate",
+            "database",
+            "--pigments",
+            "data/pigments/papas2013-table1.json",
+            "--out",
+            &db,
+            "--model-only",
+            "--levels",
+            "3",
+            "--profile-model",
+            pm,
+            "--json",
+        ]);
+        let fit = json(&[
+            "pigments",
+            "fit",
+            &db,
+            "--out",
+            &set,
+            "--profile-model",
+            pm,
+            "--json",
+        ]);
+        assert_eq!(fit["profile_model"], pm);
+        let d: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&db).unwrap()).unwrap();
+        let target = p(&format!("target-{pm}.json"));
+        std::fs::write(&target, d["samples"][8]["measurement"].to_string()).unwrap();
+        let r = json(&[
+            "recipe",
+            &target,
+            "--pigments",
+            &set,
+            "--profile-model",
+            pm,
+            "--json",
+        ]);
+        assert_eq!(r["profile_model"], pm, "{r}");
+        assert!(r["fractions"]["white"].as_f64().unwrap() > 0.0);
+        // The editor.
+        let e = json(&[
+            "edit",
+            "variations",
+            "data/recipes/papas2013-table2/white-chocolate.json",
+            "--pigments",
+            "data/pigments/papas2013-table1.json",
+            "--profile-model",
+            pm,
+            "--json",
+        ]);
+        assert_eq!(e["profile_model"], pm);
+        assert!(e["current"]["lab"]["L"].as_f64().unwrap() > 0.0);
+    }
+    assert!(Path::new(&p("set-mc.json")).exists());
+}
+
+#[test]
+fn bad_profile_models_and_fibres_are_refused() {
+    let o = tintlab(&[
+        "measure",
+        "fit",
+        "data/examples/measurement.json",
+        "--profile-model",
+        "diffusion",
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("qd") && e.contains("mc"), "{e}");
+    let o = tintlab(&[
+        "measure",
+        "fit",
+        "data/examples/measurement.json",
+        "--fibre-mm=-1",
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("fibre diameter"));
+}
