@@ -100,3 +100,136 @@ pub fn bench(db: &Path, dir: &Path, args: &[&str]) -> Command {
         .args(args);
     c
 }
+
+/// A lab dir with the seeded database and the Table 2 plan file.
+pub struct BenchLab {
+    pub dir: tempfile::TempDir,
+    pub db: PathBuf,
+    pub plan_path: PathBuf,
+    pub plan: tintlab_dilution::Plan,
+}
+
+pub fn bench_lab() -> BenchLab {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("lab.db");
+    seed(&db);
+    let plan_path = plan_file(dir.path());
+    let plan = serde_json::from_str(&std::fs::read_to_string(&plan_path).unwrap()).unwrap();
+    BenchLab {
+        dir,
+        db,
+        plan_path,
+        plan,
+    }
+}
+
+impl BenchLab {
+    /// `bench run PLAN --simulate --headless [--script KEYS]`, not yet run.
+    pub fn headless(&self, script: Option<&str>) -> Command {
+        let mut c = bench(
+            &self.db,
+            self.dir.path(),
+            &[
+                "run",
+                self.plan_path.to_str().unwrap(),
+                "--simulate",
+                "--headless",
+            ],
+        );
+        if let Some(s) = script {
+            c.args(["--script", s]);
+        }
+        c
+    }
+
+    /// Run it to the end; it must succeed. Returns its stderr.
+    pub fn run_headless(&self, script: Option<&str>) -> String {
+        let out = self.headless(script).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{stderr}");
+        stderr
+    }
+
+    /// The plan's id and progress in the lab (`None` before anything was weighed).
+    pub fn progress(&self) -> Option<(PlanId, PlanProgress)> {
+        let store = Store::open(&self.db).unwrap();
+        let id = tintlab::bench::find_plan(&store, "table2.json", &self.plan).unwrap()?;
+        Some((id, store.plan_progress(id).unwrap()))
+    }
+
+    /// `bench status PLAN --json`.
+    pub fn status_json(&self) -> serde_json::Value {
+        let out = bench(
+            &self.db,
+            self.dir.path(),
+            &["status", self.plan_path.to_str().unwrap(), "--json"],
+        )
+        .output()
+        .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    }
+}
+
+/// What re-optimisation looks up in the lab: the Table 1 pigment set and the Table 2 recipes.
+pub fn seed_reoptimisation(db: &Path) {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
+    let mut s = Store::open(db).unwrap();
+    let set: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(data.join("pigments/papas2013-table1.json")).unwrap(),
+    )
+    .unwrap();
+    s.save_pigment_set(&set, "test").unwrap();
+    for r in tintlab_model::Recipe::read_many(&data.join("recipes/papas2013-table2.json")).unwrap()
+    {
+        s.save_recipe(&serde_json::to_value(&r).unwrap()).unwrap();
+    }
+}
+
+/// The recorded grams of every input of every step, in plan order; the weighings must follow it.
+pub fn grams_by_step(
+    plan: &tintlab_dilution::Plan,
+    rec: &[tintlab_bench::Recorded],
+) -> Vec<Vec<f64>> {
+    let mut k = 0;
+    let mut grams = vec![Vec::new(); plan.steps.len()];
+    for (i, s) in plan.steps.iter().enumerate() {
+        for _ in &s.inputs {
+            assert_eq!(rec[k].step_id, s.id, "weighing {k} out of order");
+            grams[i].push(rec[k].grams);
+            k += 1;
+        }
+    }
+    grams
+}
+
+/// Each step's composition recomputed from the grams (the planner's own routine); every part
+/// but `except` meets its recipe within the planner's error bound.
+pub fn assert_parts_within_bound(
+    plan: &tintlab_dilution::Plan,
+    grams: &[Vec<f64>],
+    except: Option<&str>,
+) -> Vec<BTreeMap<String, f64>> {
+    let got = tintlab_dilution::accuracy::simulate(plan, |i, j| grams[i][j]);
+    for part in plan
+        .parts
+        .iter()
+        .filter(|p| Some(p.step.as_str()) != except)
+    {
+        let i = plan.steps.iter().position(|s| s.id == part.step).unwrap();
+        for (p, &want) in &part.fractions {
+            let have = got[i][p];
+            let bound = part.relative_error[p];
+            assert!(
+                ((have - want) / want).abs() <= bound,
+                "{} {p}: {have:e} vs {want:e}, bound {bound}",
+                part.recipe
+            );
+        }
+    }
+    got
+}

@@ -7,16 +7,10 @@ mod bench_common;
 use std::time::Duration;
 
 use bench_common::*;
-use tintlab_dilution::{accuracy, Plan};
-use tintlab_store::Store;
 
 #[test]
 fn killed_runs_resume_without_loss_or_duplicates() {
-    let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("lab.db");
-    seed(&db);
-    let plan_path = plan_file(dir.path());
-    let plan: Plan = serde_json::from_str(&std::fs::read_to_string(&plan_path).unwrap()).unwrap();
+    let lab = bench_lab();
     let mut seed_ms: u64 = 0x9e37;
     let mut counts = Vec::new();
     for _ in 0..8 {
@@ -24,79 +18,93 @@ fn killed_runs_resume_without_loss_or_duplicates() {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         let wait = 300 + (seed_ms >> 33) % 1200;
-        let mut child = bench(
-            &db,
-            dir.path(),
-            &[
-                "run",
-                plan_path.to_str().unwrap(),
-                "--simulate",
-                "--headless",
-            ],
-        )
-        .spawn()
-        .unwrap();
+        let mut child = lab.headless(None).spawn().unwrap();
         std::thread::sleep(Duration::from_millis(wait));
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
-        let store = Store::open(&db).unwrap();
-        let n = match tintlab::bench::find_plan(&store, "table2.json", &plan).unwrap() {
-            Some(id) => store.plan_progress(id).unwrap().weighings.len(),
-            None => 0,
-        };
-        counts.push(n);
+        counts.push(lab.progress().map_or(0, |(_, p)| p.weighings.len()));
     }
     assert!(
         counts.windows(2).all(|w| w[0] <= w[1]),
         "weighings never disappear: {counts:?}"
     );
-    let out = bench(
-        &db,
-        dir.path(),
-        &[
-            "run",
-            plan_path.to_str().unwrap(),
-            "--simulate",
-            "--headless",
-        ],
-    )
-    .output()
-    .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let store = Store::open(&db).unwrap();
-    let id = tintlab::bench::find_plan(&store, "table2.json", &plan)
-        .unwrap()
-        .unwrap();
-    let progress = store.plan_progress(id).unwrap();
+    lab.run_headless(None);
+    let (_, progress) = lab.progress().unwrap();
     assert_eq!(
         progress.weighings.len(),
-        plan.weighings,
+        lab.plan.weighings,
         "one weighing per addition, none lost or twice"
     );
-    let rec = tintlab::bench::recorded(&progress);
-    let mut k = 0;
-    let mut grams = vec![Vec::new(); plan.steps.len()];
-    for (i, s) in plan.steps.iter().enumerate() {
-        for _ in &s.inputs {
-            assert_eq!(rec[k].step_id, s.id, "weighing {k} out of order");
-            grams[i].push(rec[k].grams);
-            k += 1;
-        }
-    }
-    let got = accuracy::simulate(&plan, |i, j| grams[i][j]);
-    for part in &plan.parts {
-        let i = plan.steps.iter().position(|s| s.id == part.step).unwrap();
-        for (p, &want) in &part.fractions {
-            assert!(
-                ((got[i][p] - want) / want).abs() <= part.relative_error[p],
-                "{} {p}",
-                part.recipe
-            );
-        }
-    }
+    let grams = grams_by_step(&lab.plan, &tintlab::bench::recorded(&progress));
+    assert_parts_within_bound(&lab.plan, &grams, None);
     eprintln!("weighings after each kill: {counts:?}");
+}
+
+/// Killed right after the technician's decision on a re-optimisation, before the step's next
+/// weighing: the decision row is already on disk, so the rerun replays it (it does not ask
+/// again) and finishes the part to the decided amounts; one decision, no weighing lost or twice.
+#[test]
+fn a_kill_after_the_decision_loses_nothing() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let lab = bench_lab();
+    seed_reoptimisation(&lab.db);
+    let script = "s46.1=+5.0,s46=reoptimise";
+    let mut child = lab
+        .headless(Some(script))
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    // The preview line comes just before the runner presses accept.
+    loop {
+        let l = lines.next().expect("the run reaches s46").unwrap();
+        if l.contains("re-optimised silicone mixture 1") {
+            break;
+        }
+    }
+    let store = tintlab_store::Store::open(&lab.db).unwrap();
+    let (id, _) = lab.progress().unwrap();
+    let t0 = std::time::Instant::now();
+    while store.decisions(id).unwrap().is_empty() {
+        assert!(t0.elapsed() < Duration::from_secs(20), "no decision row");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let (_, at_kill) = lab.progress().unwrap();
+    let s46_at_kill = at_kill
+        .weighings
+        .iter()
+        .filter(|w| w.step_id.as_deref() == Some("s46"))
+        .count();
+    assert_eq!(
+        s46_at_kill, 2,
+        "killed between the decision and the next weighing"
+    );
+
+    let stderr = lab.run_headless(Some(script));
+    assert!(
+        !stderr.contains("s46: the ratios cannot be restored"),
+        "the rerun asked again: {stderr}"
+    );
+    let rows = store.decisions(id).unwrap();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    let (_, progress) = lab.progress().unwrap();
+    assert_eq!(progress.weighings.len(), lab.plan.weighings);
+    let s46: Vec<_> = progress
+        .weighings
+        .iter()
+        .filter(|w| w.step_id.as_deref() == Some("s46"))
+        .collect();
+    for (j, w) in s46.iter().enumerate().skip(2) {
+        let t = w.target_g.unwrap();
+        assert!(
+            (t - rows[0].targets_g[j]).abs() <= lab.plan.rules.balance_accuracy_g + 1e-9,
+            "{w:?} against the decided {}",
+            rows[0].targets_g[j]
+        );
+    }
+    let grams = grams_by_step(&lab.plan, &tintlab::bench::recorded(&progress));
+    assert_parts_within_bound(&lab.plan, &grams, Some("s46"));
 }

@@ -6,41 +6,16 @@
 mod bench_common;
 
 use bench_common::*;
-use tintlab_dilution::{accuracy, Plan};
-use tintlab_store::Store;
+use tintlab_store::{DecisionKind, Store};
 
 #[test]
 fn table2_batch_with_over_pours() {
-    let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("lab.db");
-    seed(&db);
-    let plan_path = plan_file(dir.path());
-    let out = bench(
-        &db,
-        dir.path(),
-        &[
-            "run",
-            plan_path.to_str().unwrap(),
-            "--simulate",
-            "--headless",
-            "--script",
-            "s1.1=+1.0,s46.0=+0.5,s2.0=disconnect,s3.1=unit,s4.0=overload",
-        ],
-    )
-    .output()
-    .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-
-    let plan: Plan = serde_json::from_str(&std::fs::read_to_string(&plan_path).unwrap()).unwrap();
-    let store = Store::open(&db).unwrap();
-    let id = tintlab::bench::find_plan(&store, "table2.json", &plan)
-        .unwrap()
-        .unwrap();
-    let progress = store.plan_progress(id).unwrap();
+    let lab = bench_lab();
+    lab.run_headless(Some(
+        "s1.1=+1.0,s46.0=+0.5,s2.0=disconnect,s3.1=unit,s4.0=overload",
+    ));
+    let plan = &lab.plan;
+    let (_, progress) = lab.progress().unwrap();
     assert_eq!(progress.done_steps.len(), plan.steps.len());
     assert_eq!(progress.weighings.len(), plan.weighings);
     let rec = tintlab::bench::recorded(&progress);
@@ -59,99 +34,38 @@ fn table2_batch_with_over_pours() {
         );
     }
     // Recompute every step's composition from the database's weighings, in plan order.
-    let mut k = 0;
-    let mut grams = vec![vec![0.0; 0]; plan.steps.len()];
-    for (i, s) in plan.steps.iter().enumerate() {
-        for _ in &s.inputs {
-            assert_eq!(rec[k].step_id, s.id);
-            grams[i].push(rec[k].grams);
-            k += 1;
-        }
-    }
-    let got = accuracy::simulate(&plan, |i, j| grams[i][j]);
-    for part in &plan.parts {
-        let i = plan.steps.iter().position(|s| s.id == part.step).unwrap();
-        for (p, &want) in &part.fractions {
-            let have = got[i][p];
-            let bound = part.relative_error[p];
-            assert!(
-                ((have - want) / want).abs() <= bound,
-                "{} {p}: {have:e} vs {want:e}, bound {bound}",
-                part.recipe
-            );
-        }
-    }
+    let got = assert_parts_within_bound(plan, &grams_by_step(plan, &rec), None);
     // The store's own composition of a final mix agrees with the recomputation.
+    let store = Store::open(&lab.db).unwrap();
     let s46 = plan.step("s46").unwrap();
     let c = store.container(&s46.label).unwrap();
     let blue = c.pigment_fractions()["blue"];
     let i46 = plan.steps.iter().position(|s| s.id == "s46").unwrap();
     assert!(((blue - got[i46]["blue"]) / blue).abs() < 1e-6);
 
-    let st = bench(
-        &db,
-        dir.path(),
-        &["status", plan_path.to_str().unwrap(), "--json"],
-    )
-    .output()
-    .unwrap();
-    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    let v = lab.status_json();
     assert_eq!(v["done_steps"], plan.steps.len());
     assert_eq!(v["total_steps"], plan.steps.len());
     assert!(v["current_step"].is_null());
     assert_eq!(v["weighings"].as_array().unwrap().len(), plan.weighings);
+    assert_eq!(v["decisions"], serde_json::json!([]), "nothing to decide");
 }
 
 /// A green over-pour into "silicone mixture 1" after blue: no rescaling restores the ratios, so
 /// the headless runner re-optimises with the lab's recipe and pigment set (`s46=reoptimise`),
-/// prints the preview, takes it, and records the decision with the step's next weighing.
+/// prints the preview, takes it, and records the decision as its own row (placed after the
+/// over-pour, shown by `bench status --json`) and in the note of the step's next weighing.
 #[test]
-fn headless_reoptimisation_is_recorded_with_the_next_weighing() {
-    let dir = tempfile::tempdir().unwrap();
-    let db = dir.path().join("lab.db");
-    seed(&db);
-    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
-    {
-        let mut s = Store::open(&db).unwrap();
-        let set: serde_json::Value = serde_json::from_str(
-            &std::fs::read_to_string(data.join("pigments/papas2013-table1.json")).unwrap(),
-        )
-        .unwrap();
-        s.save_pigment_set(&set, "test").unwrap();
-        for r in
-            tintlab_model::Recipe::read_many(&data.join("recipes/papas2013-table2.json")).unwrap()
-        {
-            s.save_recipe(&serde_json::to_value(&r).unwrap()).unwrap();
-        }
-    }
-    let plan_path = plan_file(dir.path());
-    let out = bench(
-        &db,
-        dir.path(),
-        &[
-            "run",
-            plan_path.to_str().unwrap(),
-            "--simulate",
-            "--headless",
-            "--script",
-            "s46.1=+5.0,s46=reoptimise",
-        ],
-    )
-    .output()
-    .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+fn headless_reoptimisation_is_recorded_as_a_decision_and_with_the_next_weighing() {
+    let lab = bench_lab();
+    seed_reoptimisation(&lab.db);
+    let stderr = lab.run_headless(Some("s46.1=+5.0,s46=reoptimise"));
     assert!(
         stderr.contains("re-optimised silicone mixture 1") && stderr.contains("ΔE00"),
         "{stderr}"
     );
-
-    let plan: Plan = serde_json::from_str(&std::fs::read_to_string(&plan_path).unwrap()).unwrap();
-    let store = Store::open(&db).unwrap();
-    let id = tintlab::bench::find_plan(&store, "table2.json", &plan)
-        .unwrap()
-        .unwrap();
-    let progress = store.plan_progress(id).unwrap();
+    let plan = &lab.plan;
+    let (_, progress) = lab.progress().unwrap();
     assert_eq!(
         progress.weighings.len(),
         plan.weighings,
@@ -177,6 +91,26 @@ fn headless_reoptimisation_is_recorded_with_the_next_weighing() {
         )
     };
     assert!((s46[1].actual_g - (plan.steps[45].inputs[1].grams + 5.0)).abs() < 0.011);
+    // The decision row: accepted right after the over-pour, with the amounts the note carries.
+    let (id, _) = lab.progress().unwrap();
+    let rows = Store::open(&lab.db).unwrap().decisions(id).unwrap();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    assert_eq!(rows[0].decision, DecisionKind::Accepted);
+    assert_eq!(rows[0].step_id, "s46");
+    assert_eq!(rows[0].after_weighing_id, Some(s46[1].id));
+    assert_eq!(&rows[0].targets_g, &targets_g);
+    assert!(rows[0].delta_e00_proposed.unwrap() < rows[0].delta_e00_declined.unwrap());
+    let (replayed, trailing) = tintlab::bench::replay(&progress, &rows);
+    assert_eq!(trailing, None);
+    assert_eq!(replayed, rec, "the row and the note agree");
+    let v = lab.status_json();
+    let shown = v["decisions"].as_array().expect("a decisions key");
+    assert_eq!(shown.len(), 1);
+    assert_eq!(shown[0]["decision"], "accepted");
+    assert_eq!(shown[0]["step_id"], "s46");
+    for key in ["done_steps", "total_steps", "current_step", "weighings"] {
+        assert!(v.get(key).is_some(), "the issue's key {key}");
+    }
     for (j, w) in s46.iter().enumerate().skip(2) {
         let t = w.target_g.unwrap();
         assert!(
@@ -189,24 +123,5 @@ fn headless_reoptimisation_is_recorded_with_the_next_weighing() {
         );
     }
     // The re-optimised part is not the planned one, yet every other part still meets its plan.
-    let mut k = 0;
-    let mut grams = vec![vec![0.0; 0]; plan.steps.len()];
-    for (i, s) in plan.steps.iter().enumerate() {
-        for _ in &s.inputs {
-            grams[i].push(rec[k].grams);
-            k += 1;
-        }
-    }
-    let got = accuracy::simulate(&plan, |i, j| grams[i][j]);
-    for part in plan.parts.iter().filter(|p| p.step != "s46") {
-        let i = plan.steps.iter().position(|s| s.id == part.step).unwrap();
-        for (p, &want) in &part.fractions {
-            let have = got[i][p];
-            assert!(
-                ((have - want) / want).abs() <= part.relative_error[p],
-                "{} {p}",
-                part.recipe
-            );
-        }
-    }
+    assert_parts_within_bound(plan, &grams_by_step(plan, &rec), Some("s46"));
 }

@@ -3,7 +3,8 @@
 //! preview, a balance fault), and a flow through the action layer with the simulated balance:
 //! an over-pour in a final mix that only re-optimisation can absorb, accepted, then the rest of
 //! the part weighed; the database holds every weighing, none lost or doubled, the decision
-//! recorded with the next one, and a fresh session resumes at the same addition.
+//! recorded as its own row at once (a session started right after it goes on with the decided
+//! targets) and in the next weighing's note, and a fresh session resumes at the same addition.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -112,6 +113,16 @@ fn wait_for_proposal(s: &mut Session) {
         tintlab::tui::bench::poll(s, Some(Duration::from_millis(200)));
     }
     assert!(s.bench_job.is_none(), "the re-optimisation did not finish");
+}
+
+/// The sum of the relative deviations |actual/target - 1| of the within-tolerance additions of
+/// the part after the decision (the first two: the exact pour and the override), the most the
+/// step's scale can have moved since the proposal.
+fn relative_drift(part: &[tintlab_store::Weighing]) -> f64 {
+    part.iter()
+        .skip(2)
+        .filter_map(|w| w.target_g.map(|t| (w.actual_g / t - 1.0).abs()))
+        .sum()
 }
 
 fn weighings_under_plan(db: &Path) -> Vec<tintlab_store::Weighing> {
@@ -289,6 +300,44 @@ fn over_pour_reoptimised_on_the_simulated_balance_is_recorded() {
     s.dispatch(Action::AcceptProposal);
     assert_eq!(phase(&s), Phase::Tare);
     assert_eq!(target(&s), proposal.targets_g[2]);
+    // The decision is its own row at once, with what was shown; a session started now (as after
+    // a crash before the next weighing) goes on with the decided targets without asking again.
+    {
+        let store = tintlab_store::Store::open(&db).unwrap();
+        let plan_id = s.app.bench.plan_id.unwrap();
+        let rows = store.decisions(plan_id).unwrap();
+        assert_eq!(rows.len(), 1, "{rows:?}");
+        let d = &rows[0];
+        assert_eq!(d.decision, tintlab_store::DecisionKind::Accepted);
+        assert_eq!(d.step_id, mix_id);
+        assert_eq!(d.targets_g, proposal.targets_g);
+        assert_eq!(d.operator, "tester");
+        assert_eq!(
+            d.delta_e00_proposed,
+            Some(proposal.delta_e00_vs_plan.proposed)
+        );
+        assert_eq!(
+            d.delta_e00_declined,
+            Some(proposal.delta_e00_vs_plan.declined)
+        );
+        assert_eq!(
+            d.proposal.as_ref().unwrap()["targets_g"],
+            serde_json::to_value(&proposal.targets_g).unwrap()
+        );
+        assert_eq!(
+            d.after_weighing_id,
+            weighings_under_plan(&db).last().map(|w| w.id)
+        );
+        let mut crashed = open(&db);
+        crashed.dispatch(Action::Goto(Screen::Bench));
+        let m = crashed.app.bench.machine.as_ref().unwrap();
+        assert_eq!(m.phase(), &Phase::Tare, "not stuck again");
+        assert_eq!(m.target_g(), Some(proposal.targets_g[2]));
+        assert_eq!(
+            m.position(),
+            s.app.bench.machine.as_ref().unwrap().position()
+        );
+    }
 
     // The rest of the part on the simulated balance, to the re-optimised targets.
     while s
@@ -303,9 +352,14 @@ fn over_pour_reoptimised_on_the_simulated_balance_is_recorded() {
     {
         let (_, j) = s.app.bench.machine.as_ref().unwrap().position().unwrap();
         let t = target(&s);
+        // The machine rescales the rest of the part for the in-tolerance deviations of the
+        // additions weighed after the decision (a pigment carrier fixes the scale k to its
+        // actual/target ratio), so the proposal's target moves by at most that relative
+        // deviation, plus the balance's 0.05 g.
+        let drift = relative_drift(&weighings_under_plan(&db)[before..]);
         assert!(
-            (t - proposal.targets_g[j]).abs() <= 0.05 + 1e-9,
-            "addition {j}: {t} vs the proposal's {}",
+            (t - proposal.targets_g[j]).abs() <= 0.05 + drift * proposal.targets_g[j] + 1e-9,
+            "addition {j}: {t} vs the proposal's {} (relative drift {drift})",
             proposal.targets_g[j]
         );
         sim_weigh(&mut s, 0.0);
@@ -337,7 +391,11 @@ fn over_pour_reoptimised_on_the_simulated_balance_is_recorded() {
         // in-tolerance deviations of the additions before it).
         let t = w.target_g.unwrap();
         assert!((w.actual_g - t).abs() <= 0.05 + 1e-9, "{w:?}");
-        assert!((t - proposal.targets_g[j]).abs() <= 0.05 + 1e-9, "{w:?}");
+        let drift = relative_drift(&all[before..before + j]);
+        assert!(
+            (t - proposal.targets_g[j]).abs() <= 0.05 + drift * proposal.targets_g[j] + 1e-9,
+            "{w:?} (relative drift {drift})"
+        );
         assert!(w.stable && w.raw_frames[0].starts_with('S'), "{w:?}");
     }
     let store = tintlab_store::Store::open(&db).unwrap();

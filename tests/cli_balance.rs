@@ -2,8 +2,11 @@
 //! `identify` against it through its pseudo-terminal, with the JSON keys.
 
 use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::sync::Mutex;
+
+mod support;
+use support::cli::{failed, fails, json, run, tintlab};
 
 static PTY: Mutex<()> = Mutex::new(());
 
@@ -17,10 +20,6 @@ impl Drop for Sim {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
-}
-
-fn tintlab() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
 }
 
 fn simulate(protocol: &str, dir: &std::path::Path, script: Option<&str>) -> Sim {
@@ -68,23 +67,13 @@ fn simulate(protocol: &str, dir: &std::path::Path, script: Option<&str>) -> Sim 
     Sim { child, path }
 }
 
-fn run_json(args: &[&str]) -> serde_json::Value {
-    let out = tintlab().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
-
 #[test]
 fn read_tare_identify_each_protocol_with_auto_detection() {
     let _g = PTY.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     for protocol in ["mt-sics", "sbi", "ohaus", "and"] {
         let sim = simulate(protocol, dir.path(), Some("add 12.34g\n"));
-        let v = run_json(&[
+        let v = json(&[
             "balance",
             "read",
             "--port",
@@ -104,7 +93,7 @@ fn read_tare_identify_each_protocol_with_auto_detection() {
         );
         assert_eq!(v["stable"], true);
         assert_eq!(v["balance_stable"], true);
-        run_json(&[
+        json(&[
             "balance",
             "tare",
             "--port",
@@ -113,7 +102,7 @@ fn read_tare_identify_each_protocol_with_auto_detection() {
             protocol,
             "--json",
         ]);
-        let v = run_json(&[
+        let v = json(&[
             "balance",
             "read",
             "--port",
@@ -129,7 +118,7 @@ fn read_tare_identify_each_protocol_with_auto_detection() {
             v["grams"].as_f64().unwrap().abs() <= 0.011,
             "{protocol} after tare: {v}"
         );
-        let id = run_json(&[
+        let id = json(&[
             "balance",
             "identify",
             "--port",
@@ -147,39 +136,33 @@ fn faults_are_errors_with_a_message() {
     let _g = PTY.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let sim = simulate("mt-sics", dir.path(), Some("add 5g\nunit ct\n"));
-    let out = tintlab()
-        .args([
-            "balance",
-            "read",
-            "--port",
-            &sim.path,
-            "--protocol",
-            "mt-sics",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let args = [
+        "balance",
+        "read",
+        "--port",
+        &sim.path,
+        "--protocol",
+        "mt-sics",
+        "--json",
+    ];
+    let out = run(&args);
+    let stdout_empty = out.stdout.is_empty();
+    let err = failed(&args, out);
     assert!(
         err.contains("\"ct\", not grams") && err.contains("switch"),
         "{err}"
     );
-    assert!(out.stdout.is_empty(), "no weight is printed");
+    assert!(stdout_empty, "no weight is printed");
 
-    let out = tintlab()
-        .args([
-            "balance",
-            "read",
-            "--port",
-            "/nonexistent/tty",
-            "--protocol",
-            "sbi",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/tty"));
+    let err = fails(&[
+        "balance",
+        "read",
+        "--port",
+        "/nonexistent/tty",
+        "--protocol",
+        "sbi",
+    ]);
+    assert!(err.contains("/nonexistent/tty"), "{err}");
 }
 
 #[test]
@@ -187,18 +170,19 @@ fn a_bad_script_is_refused_with_its_line_number() {
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("bad.script");
     std::fs::write(&f, "wait 1s\npour 12g\n").unwrap();
-    let out = tintlab()
-        .args(["balance", "simulate", "--protocol", "sbi", "--script"])
-        .arg(&f)
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fails(&[
+        "balance",
+        "simulate",
+        "--protocol",
+        "sbi",
+        "--script",
+        f.to_str().unwrap(),
+    ]);
     assert!(err.contains("line 2") && err.contains("pour"), "{err}");
 }
 
 #[test]
 fn list_prints_json() {
-    let v = run_json(&["balance", "list", "--json"]);
+    let v = json(&["balance", "list", "--json"]);
     assert!(v["ports"].is_array());
 }

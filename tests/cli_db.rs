@@ -2,38 +2,9 @@
 //! binary on a real file, with `--db` before and after the subcommand.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn tintlab(db: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
-        .args(args)
-        .arg("--db")
-        .arg(db)
-        .env("TINTLAB_LOG_FILE", db.with_extension("log"))
-        .env("TINTLAB_OPERATOR", "tester")
-        .output()
-        .unwrap()
-}
-
-fn ok(db: &Path, args: &[&str]) -> String {
-    let o = tintlab(db, args);
-    assert!(
-        o.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).unwrap()
-}
-
-fn fails(db: &Path, args: &[&str]) -> String {
-    let o = tintlab(db, args);
-    assert!(!o.status.success(), "{args:?} should fail");
-    String::from_utf8(o.stderr).unwrap()
-}
-
-fn json(db: &Path, args: &[&str]) -> serde_json::Value {
-    serde_json::from_str(&ok(db, args)).unwrap()
-}
+mod support;
+use support::cli::{fails_db as fails, json_db as json, ok_db as ok, run_db as tintlab};
 
 #[test]
 fn inventory_workflow() {
@@ -278,7 +249,7 @@ fn inventory_workflow() {
     assert!(out.contains("PROBLEM container BASE"), "{out}");
     assert!(String::from_utf8_lossy(&o.stderr).contains("problem(s) found"));
     // --db before the subcommand works too.
-    let o = Command::new(env!("CARGO_BIN_EXE_tintlab"))
+    let o = support::cli::tintlab()
         .arg("--db")
         .arg(&db)
         .args(["db", "check"])
@@ -300,7 +271,8 @@ fn info_reports_the_log_file_in_use() {
     );
     assert_eq!(v["db"].as_str().unwrap(), db.display().to_string());
     let other = dir.path().join("other.log");
-    let o = Command::new(env!("CARGO_BIN_EXE_tintlab"))
+    // (--log-file wins over the TINTLAB_LOG_FILE the shared command sets.)
+    let o = support::cli::tintlab()
         .args(["--log-file"])
         .arg(&other)
         .args(["info", "--json"])

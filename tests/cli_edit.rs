@@ -1,42 +1,23 @@
 //! `tintlab edit variations`: the JSON document keeps the issue's keys, and a missing pigment
 //! source is a clear error.
 
-use std::process::Command;
-
-fn tintlab() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_tintlab"));
-    c.current_dir(env!("CARGO_MANIFEST_DIR"));
-    c.env(
-        "TINTLAB_LOG_FILE",
-        std::env::temp_dir().join("tintlab-cli-edit-test.log"),
-    );
-    c.env_remove("TINTLAB_DB");
-    c
-}
+mod support;
+use support::cli::{fails, json as json_of};
 
 #[test]
 fn variations_json_has_the_issue_keys() {
-    let out = tintlab()
-        .args([
-            "edit",
-            "variations",
-            "data/recipes/papas2013-table2/white-chocolate.json",
-            "--pigments",
-            "data/pigments/papas2013-table1.json",
-            "--step",
-            "2.0",
-            "--illuminant",
-            "D65",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = json_of(&[
+        "edit",
+        "variations",
+        "data/recipes/papas2013-table2/white-chocolate.json",
+        "--pigments",
+        "data/pigments/papas2013-table1.json",
+        "--step",
+        "2.0",
+        "--illuminant",
+        "D65",
+        "--json",
+    ]);
     assert!(v["current"]["lab"]["L"].as_f64().unwrap() > 0.0);
     assert!(v["current"]["srgb"].is_object());
     let color = v["color"].as_array().unwrap();
@@ -57,37 +38,28 @@ fn variations_json_has_the_issue_keys() {
 
 #[test]
 fn db_source_is_a_clear_error() {
-    let out = tintlab()
-        .args([
-            "--db",
-            "/nonexistent/lab.db",
-            "edit",
-            "variations",
-            "data/recipes/papas2013-table2/white-chocolate.json",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
+    let e = fails(&[
+        "--db",
+        "/nonexistent/lab.db",
+        "edit",
+        "variations",
+        "data/recipes/papas2013-table2/white-chocolate.json",
+    ]);
     assert!(e.contains("--pigments"), "{e}");
 }
 
 #[test]
 fn bad_illuminant_is_a_clear_error() {
-    let out = tintlab()
-        .args([
-            "edit",
-            "variations",
-            "data/recipes/papas2013-table2/white-chocolate.json",
-            "--pigments",
-            "data/pigments/papas2013-table1.json",
-            "--illuminant",
-            "F99",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("D65"));
+    let e = fails(&[
+        "edit",
+        "variations",
+        "data/recipes/papas2013-table2/white-chocolate.json",
+        "--pigments",
+        "data/pigments/papas2013-table1.json",
+        "--illuminant",
+        "F99",
+    ]);
+    assert!(e.contains("D65"), "{e}");
 }
 
 const MILK: &str = "data/recipes/papas2013-table2/low-fat-milk.json";
@@ -104,16 +76,6 @@ fn lab_with_sets(dir: &std::path::Path, sets: &[(&str, &str)]) -> std::path::Pat
         store.save_pigment_set(&v, "test").unwrap();
     }
     db
-}
-
-fn json_of(args: &[&str]) -> serde_json::Value {
-    let out = tintlab().args(args).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// `--db LAB` predicts exactly what `--pigments` does with the same set; the newest set is the
@@ -163,58 +125,45 @@ fn db_is_a_pigment_source() {
     ]);
     assert!(p["bleed_mm"].as_f64().unwrap() > 0.0);
     // Unknown set name, empty lab, --pigment-set with --pigments.
-    let out = tintlab()
-        .args([
-            "--db",
-            &db,
-            "edit",
-            "variations",
-            MILK,
-            "--pigment-set",
-            "nope",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        e.contains("no pigment set named 'nope'") && e.contains("'table 1'"),
-        "{e}"
-    );
     let empty = dir.path().join("empty.sqlite");
     tintlab_store::Store::open(&empty).unwrap();
-    let out = tintlab()
-        .args([
-            "--db",
-            &empty.display().to_string(),
-            "edit",
-            "preview",
-            MILK,
-            "--out",
-            &png,
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let e = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        e.contains("no pigment sets yet") && e.contains("--pigments"),
-        "{e}"
-    );
-    let out = tintlab()
-        .args([
-            "edit",
-            "variations",
-            MILK,
-            "--pigments",
-            TABLE1,
-            "--pigment-set",
-            "x",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be combined"));
+    let empty = empty.display().to_string();
+    let cases: [(Vec<&str>, &[&str]); 3] = [
+        (
+            vec![
+                "--db",
+                &db,
+                "edit",
+                "variations",
+                MILK,
+                "--pigment-set",
+                "nope",
+            ],
+            &["no pigment set named 'nope'", "'table 1'"],
+        ),
+        (
+            vec!["--db", &empty, "edit", "preview", MILK, "--out", &png],
+            &["no pigment sets yet", "--pigments"],
+        ),
+        (
+            vec![
+                "edit",
+                "variations",
+                MILK,
+                "--pigments",
+                TABLE1,
+                "--pigment-set",
+                "x",
+            ],
+            &["cannot be combined"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let e = fails(&args);
+        for n in needles {
+            assert!(e.contains(n), "{args:?}: {n:?} missing from {e}");
+        }
+    }
 }
 
 /// `edit preview` writes the PNG it describes: size, physical scale, lit side on top.
@@ -278,20 +227,9 @@ fn preview_writes_the_png_it_describes() {
         .collect();
     assert_eq!(&buf[150 * 3..150 * 3 + 3], &row0[..]);
     // Bad sizes and a bad field are refused.
+    let png = png.display().to_string();
     for bad in [["--width-px", "0"], ["--field-mm", "-2"]] {
-        let out = tintlab()
-            .args([
-                "edit",
-                "preview",
-                MILK,
-                "--pigments",
-                TABLE1,
-                "--out",
-                &png.display().to_string(),
-            ])
-            .args(bad)
-            .output()
-            .unwrap();
-        assert!(!out.status.success(), "{bad:?}");
+        let args = ["edit", "preview", MILK, "--pigments", TABLE1, "--out", &png];
+        fails(&[&args[..], &bad[..]].concat());
     }
 }

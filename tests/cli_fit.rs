@@ -2,34 +2,8 @@
 //! `recipe` (JSON keys of issue 4), and their bad-input errors.
 
 use std::path::Path;
-use std::process::Command;
-
-fn tintlab(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
-        .args(args)
-        .env(
-            "TINTLAB_LOG_FILE",
-            std::env::temp_dir().join("tintlab-cli-fit.log"),
-        )
-        .output()
-        .unwrap()
-}
-
-fn ok(args: &[&str]) -> String {
-    let o = tintlab(args);
-    assert!(
-        o.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).unwrap()
-}
-
-fn err(args: &[&str]) -> String {
-    let o = tintlab(args);
-    assert!(!o.status.success(), "{args:?} should fail");
-    String::from_utf8(o.stderr).unwrap()
-}
+mod support;
+use support::cli::{fails as err, ok};
 
 #[test]
 fn database_pigment_fit_and_recipe() {

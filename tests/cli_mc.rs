@@ -1,38 +1,8 @@
 //! `tintlab mc` end to end: the JSON contract of issue 2, reproducibility, the readable output
 //! and clear errors for bad arguments.
 
-use std::process::{Command, Output};
-
-fn tintlab(args: &[&str]) -> Output {
-    let log = std::env::temp_dir().join(format!("tintlab-cli-mc-{}.log", std::process::id()));
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
-        .args(args)
-        .env("TINTLAB_LOG_FILE", log)
-        .output()
-        .expect("run tintlab")
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = tintlab(args);
-    assert!(
-        out.status.success(),
-        "tintlab {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON document on stdout")
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let out = tintlab(args);
-    assert!(!out.status.success(), "tintlab {args:?} succeeded");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains(needle),
-        "tintlab {args:?}: {err:?} lacks {needle:?}"
-    );
-    assert!(!err.contains("panicked"), "{err}");
-    assert!(out.stdout.is_empty() || !String::from_utf8_lossy(&out.stdout).contains('{'));
-}
+mod support;
+use support::cli::{fails_with, json, run as tintlab, with_options};
 
 const BASE: [&str; 7] = [
     "mc",
@@ -126,87 +96,32 @@ fn readable_summary() {
 
 #[test]
 fn bad_arguments_give_clear_errors() {
-    let t = ["--sigma-t", "1", "--thickness", "1"];
-    let with = |extra: &[&str]| -> Vec<String> {
-        ["mc"]
-            .iter()
-            .chain(extra)
-            .chain(&t)
-            .map(|s| s.to_string())
-            .collect()
-    };
-    let run = |extra: &[&str], needle: &str| {
-        let args = with(extra);
-        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-        fails_with(&refs, needle);
-    };
-    run(&["--albedo", "1.2"], "albedo");
-    run(&["--albedo", "-0.5"], "albedo");
-    run(&["--albedo", "NaN"], "albedo");
-    run(&["--albedo", "0.5", "--photons", "0"], "photons");
-    run(&["--albedo", "0.5", "--dr", "0"], "dr");
-    run(&["--albedo", "0.5", "--eta", "-1"], "n_slab");
-    fails_with(
-        &[
-            "mc",
-            "--albedo",
-            "0.5",
-            "--sigma-t",
-            "1",
-            "--thickness",
-            "-2",
-        ],
-        "thickness",
-    );
-    fails_with(
-        &[
-            "mc",
-            "--albedo",
-            "0.5",
-            "--sigma-t",
-            "1",
-            "--thickness",
-            "thick",
-        ],
-        "thickness",
-    );
-    fails_with(
-        &[
-            "mc",
-            "--albedo",
-            "0.5",
-            "--sigma-t",
-            "0",
-            "--thickness",
-            "1",
-        ],
-        "sigma_t",
-    );
-    fails_with(
-        &[
-            "mc",
-            "--albedo",
-            "0.5",
-            "--sigma-t",
-            "1",
-            "--thickness",
-            "1",
-            "--source",
-            "side",
-        ],
-        "source",
-    );
+    let base = [
+        "mc",
+        "--albedo",
+        "0.5",
+        "--sigma-t",
+        "1",
+        "--thickness",
+        "1",
+    ];
+    // (changes to base, what the error must mention)
+    #[rustfmt::skip]
+    let cases: &[(&[&str], &str)] = &[
+        (&["--albedo", "1.2"], "albedo"),
+        (&["--albedo", "-0.5"], "albedo"),
+        (&["--albedo", "NaN"], "albedo"),
+        (&["--photons", "0"], "photons"),
+        (&["--dr", "0"], "dr"),
+        (&["--eta", "-1"], "n_slab"),
+        (&["--thickness", "-2"], "thickness"),
+        (&["--thickness", "thick"], "thickness"),
+        (&["--sigma-t", "0"], "sigma_t"),
+        (&["--source", "side"], "source"),
+        (&["--albedo", "1", "--thickness", "inf"], "albedo 1"),
+    ];
+    for (changes, needle) in cases {
+        fails_with(&with_options(&base, changes), needle);
+    }
     fails_with(&["mc", "--albedo", "0.5", "--sigma-t", "1"], "--thickness");
-    fails_with(
-        &[
-            "mc",
-            "--albedo",
-            "1",
-            "--sigma-t",
-            "1",
-            "--thickness",
-            "inf",
-        ],
-        "albedo 1",
-    );
 }

@@ -2,23 +2,11 @@
 //! a file and from a lab database, and clear errors.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
+use support::cli::{fails, root, run};
 use tintlab_dilution::Plan;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn tintlab(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
-        .args(args)
-        .env_remove("TINTLAB_DB")
-        .env("TINTLAB_LOG_FILE", dir.join("log.txt"))
-        .output()
-        .unwrap()
-}
+mod support;
 
 fn table2() -> String {
     root()
@@ -29,8 +17,7 @@ fn table2() -> String {
 
 #[test]
 fn json_has_the_issue_keys() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = tintlab(&["plan", &table2(), "--mass", "300", "--json"], dir.path());
+    let out = run(&["plan", &table2(), "--mass", "300", "--json"]);
     assert!(
         out.status.success(),
         "{}",
@@ -61,17 +48,14 @@ fn human_output_and_out_file() {
         .join("data/recipes/papas2013-table2/low-fat-milk.json")
         .display()
         .to_string();
-    let out = tintlab(
-        &[
-            "plan",
-            &one,
-            "--count",
-            "2",
-            "--out",
-            out_path.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
+    let out = run(&[
+        "plan",
+        &one,
+        "--count",
+        "2",
+        "--out",
+        out_path.to_str().unwrap(),
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -99,30 +83,26 @@ fn human_output_and_out_file() {
 
 #[test]
 fn stock_file_is_reused() {
-    let dir = tempfile::tempdir().unwrap();
     let stock = root()
         .join("data/examples/stock-example.json")
         .display()
         .to_string();
-    let out = tintlab(
-        &[
-            "plan",
-            &table2(),
-            "--stock",
-            &stock,
-            "--today",
-            "2026-12-13",
-            "--json",
-        ],
-        dir.path(),
-    );
+    let out = run(&[
+        "plan",
+        &table2(),
+        "--stock",
+        &stock,
+        "--today",
+        "2026-12-13",
+        "--json",
+    ]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
     let with: Plan = serde_json::from_slice(&out.stdout).unwrap();
-    let out = tintlab(&["plan", &table2(), "--json"], dir.path());
+    let out = run(&["plan", &table2(), "--json"]);
     let without: Plan = serde_json::from_slice(&out.stdout).unwrap();
     let used: Vec<&str> = with.stock_used.iter().map(|s| s.label.as_str()).collect();
     assert!(
@@ -182,10 +162,7 @@ fn stock_from_lab_database() {
         .join("data/recipes/papas2013-table2/low-fat-milk.json")
         .display()
         .to_string();
-    let out = tintlab(
-        &["--db", db.to_str().unwrap(), "plan", &one, "--json"],
-        dir.path(),
-    );
+    let out = run(&["--db", db.to_str().unwrap(), "plan", &one, "--json"]);
     assert!(
         out.status.success(),
         "{}",
@@ -207,43 +184,42 @@ fn clear_errors() {
         r#"{"name": "too much", "fractions": {"white": 0.04, "yellow": 0.02}}"#,
     )
     .unwrap();
-    let out = tintlab(&["plan", bad.to_str().unwrap()], dir.path());
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("cure limit") && err.contains("too much"),
-        "{err}"
-    );
-
-    let out = tintlab(&["plan", &table2(), "--mass", "60"], dir.path());
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("too small") && err.contains("would work"),
-        "{err}"
-    );
-
     let stock = root()
         .join("data/examples/stock-example.json")
         .display()
         .to_string();
     let db = dir.path().join("none.sqlite");
-    let out = tintlab(
-        &[
-            "--db",
-            db.to_str().unwrap(),
-            "plan",
-            &table2(),
-            "--stock",
-            &stock,
-        ],
-        dir.path(),
-    );
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not both"));
-    let out = tintlab(
-        &["--db", db.to_str().unwrap(), "plan", &table2()],
-        dir.path(),
-    );
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no lab database"));
+    let table2 = table2();
+    let cases: [(Vec<&str>, &[&str]); 4] = [
+        (
+            vec!["plan", bad.to_str().unwrap()],
+            &["cure limit", "too much"],
+        ),
+        (
+            vec!["plan", &table2, "--mass", "60"],
+            &["too small", "would work"],
+        ),
+        (
+            vec![
+                "--db",
+                db.to_str().unwrap(),
+                "plan",
+                &table2,
+                "--stock",
+                &stock,
+            ],
+            &["not both"],
+        ),
+        (
+            vec!["--db", db.to_str().unwrap(), "plan", &table2],
+            &["no lab database"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let err = fails(&args);
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: {n:?} missing from {err}");
+        }
+    }
     assert!(!db.exists(), "planning must not create a database");
 }

@@ -41,6 +41,9 @@ fn every_fitting_command_records_its_profile_model() {
             "--json",
         ]);
         assert_eq!(f["profile_model"], pm, "{f}");
+        // The example is an import of a simulator capture from before the simulator modelled
+        // the fibre: read as a pencil beam, and fitted as one without --fibre-mm.
+        assert_eq!(f["fibre_diameter_mm"], 0.0, "{f}");
         let a = f["bands"]["green"]["albedo"].as_f64().unwrap();
         assert!(a > 0.9 && a < 1.0, "{pm}: albedo {a}");
         // Database, pigment fit, recipe.

@@ -1,40 +1,27 @@
 //! `tintlab qd` end to end: the built binary, its JSON contract and its errors.
 
-use std::process::Command;
+mod support;
 
-fn tintlab(args: &[&str]) -> std::process::Output {
-    let log = std::env::temp_dir().join(format!("tintlab-cli-qd-{}.log", std::process::id()));
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
-        .args(args)
-        .env("TINTLAB_LOG_FILE", log)
-        .output()
-        .expect("run tintlab")
-}
+use support::cli::{failed, json, run as tintlab, with_options};
 
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = tintlab(args);
-    assert!(
-        out.status.success(),
-        "tintlab {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON document on stdout")
+/// The slab every error case starts from: albedo 0.9, sigma_t 1/mm, 2 mm thick.
+const BASE: [&str; 7] = [
+    "qd",
+    "--albedo",
+    "0.9",
+    "--sigma-t",
+    "1",
+    "--thickness",
+    "2",
+];
+
+fn base_with<'a>(changes: &[&'a str]) -> Vec<&'a str> {
+    with_options(&BASE, changes)
 }
 
 #[test]
 fn json_has_the_issue_keys_and_the_library_values() {
-    let doc = json(&[
-        "qd",
-        "--albedo",
-        "0.9",
-        "--sigma-t",
-        "1",
-        "--thickness",
-        "2",
-        "--r",
-        "0.5,1,2",
-        "--json",
-    ]);
+    let doc = json(&[base_with(&["--r", "0.5,1,2"]), vec!["--json"]].concat());
     let total = doc["total"].as_f64().unwrap();
     let r: Vec<f64> = doc["profile"]["r_mm"]
         .as_array()
@@ -105,17 +92,7 @@ fn regular_grid_and_semi_infinite() {
 
 #[test]
 fn human_output_is_a_table_with_units() {
-    let out = tintlab(&[
-        "qd",
-        "--albedo",
-        "0.9",
-        "--sigma-t",
-        "1",
-        "--thickness",
-        "2",
-        "--r",
-        "0.5,1",
-    ]);
+    let out = tintlab(&base_with(&["--r", "0.5,1"]));
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
@@ -129,165 +106,31 @@ fn human_output_is_a_table_with_units() {
 
 #[test]
 fn bad_arguments_fail_cleanly() {
+    // (changes to BASE, what the error must mention)
     let cases: &[(&[&str], &str)] = &[
-        (
-            &[
-                "qd",
-                "--albedo",
-                "1.5",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "2",
-            ],
-            "albedo",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "-0.1",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "2",
-            ],
-            "albedo",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "NaN",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "2",
-            ],
-            "albedo",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "0.9",
-                "--sigma-t",
-                "0",
-                "--thickness",
-                "2",
-            ],
-            "sigma_t",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "0.9",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "-1",
-            ],
-            "thickness",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "0.9",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "thick",
-            ],
-            "thickness",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "0.9",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "2",
-                "--eta",
-                "nan",
-            ],
-            "eta",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "0.9",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "2",
-                "--r",
-                "1,-2",
-            ],
-            "--r",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "0.9",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "2",
-                "--dr",
-                "0",
-            ],
-            "--dr",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "0.9",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "2",
-                "--r-max",
-                "1e9",
-                "--dr",
-                "1e-6",
-            ],
-            "radii",
-        ),
-        (
-            &[
-                "qd",
-                "--albedo",
-                "0.9",
-                "--sigma-t",
-                "1",
-                "--thickness",
-                "2",
-                "--r",
-                "1",
-                "--dr",
-                "0.1",
-            ],
-            "cannot be used",
-        ),
-        (&["qd", "--sigma-t", "1", "--thickness", "2"], "--albedo"),
+        (&["--albedo", "1.5"], "albedo"),
+        (&["--albedo", "-0.1"], "albedo"),
+        (&["--albedo", "NaN"], "albedo"),
+        (&["--sigma-t", "0"], "sigma_t"),
+        (&["--thickness", "-1"], "thickness"),
+        (&["--thickness", "thick"], "thickness"),
+        (&["--eta", "nan"], "eta"),
+        (&["--r", "1,-2"], "--r"),
+        (&["--dr", "0"], "--dr"),
+        (&["--r-max", "1e9", "--dr", "1e-6"], "radii"),
+        (&["--r", "1", "--dr", "0.1"], "cannot be used"),
     ];
-    for (args, needle) in cases {
+    let mut all: Vec<(Vec<&str>, &str)> = cases.iter().map(|(c, n)| (base_with(c), *n)).collect();
+    all.push((vec!["qd", "--sigma-t", "1", "--thickness", "2"], "--albedo"));
+    for (args, needle) in &all {
         let out = tintlab(args);
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success(), "{args:?} should fail");
+        let stdout_empty = out.stdout.is_empty();
+        let err = failed(args, out);
         assert!(
             err.contains(needle),
             "{args:?}: stderr should mention {needle:?}: {err}"
         );
-        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-        assert!(out.stdout.is_empty(), "{args:?} printed to stdout on error");
+        assert!(stdout_empty, "{args:?} printed to stdout on error");
     }
 }
 

@@ -1,38 +1,8 @@
 //! `tintlab table lookup|invert|build|check` end to end: the JSON contract of issue 2 on the
 //! shipped tables, a small build and check into a temporary directory, and clear errors.
 
-use std::process::{Command, Output};
-
-fn tintlab(args: &[&str]) -> Output {
-    let log = std::env::temp_dir().join(format!("tintlab-cli-table-{}.log", std::process::id()));
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
-        .args(args)
-        .env("TINTLAB_LOG_FILE", log)
-        .env_remove("TINTLAB_DATA")
-        .output()
-        .expect("run tintlab")
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let out = tintlab(args);
-    assert!(
-        out.status.success(),
-        "tintlab {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("one JSON document on stdout")
-}
-
-fn fails_with(args: &[&str], needle: &str) {
-    let out = tintlab(args);
-    assert!(!out.status.success(), "tintlab {args:?} succeeded");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains(needle),
-        "tintlab {args:?}: {err:?} lacks {needle:?}"
-    );
-    assert!(!err.contains("panicked"), "{err}");
-}
+mod support;
+use support::cli::{fails_with, json, run as tintlab, with_options};
 
 #[test]
 fn lookup_and_invert_round_trip() {
@@ -106,91 +76,34 @@ fn lookup_and_invert_round_trip() {
 
 #[test]
 fn bad_arguments_give_clear_errors() {
-    let base = [
+    let lookup = [
         "table",
         "lookup",
+        "--albedo",
+        "0.5",
         "--optical-thickness",
         "1",
         "--convention",
         "device_45_0",
     ];
-    for albedo in ["1.5", "NaN", "-0.1"] {
-        let mut args = base.to_vec();
-        args.extend(["--albedo", albedo]);
-        fails_with(&args, "albedo");
+    let invert = ["table", "invert", "--convention", "device_45_0"];
+    // (command, changes to it, what the error must mention)
+    #[rustfmt::skip]
+    let cases: &[(&[&str], &[&str], &str)] = &[
+        (&lookup, &["--albedo", "1.5"], "albedo"),
+        (&lookup, &["--albedo", "NaN"], "albedo"),
+        (&lookup, &["--albedo", "-0.1"], "albedo"),
+        (&lookup, &["--optical-thickness", "-1"], "optical_thickness"),
+        (&lookup, &["--convention", "sce"], "normal_diffuse_sce"),
+        (&invert, &["--reflectance", "1.8", "--optical-thickness", "inf"], "outside"),
+        (&invert, &["--reflectance", "0.6", "--optical-thickness", "0.1", "--convention", "normal_diffuse_sce"], "outside"),
+        (&lookup, &["--table", "/nonexistent/t.json"], "/nonexistent/t.json"),
+        (&["table", "check"], &["--samples", "0"], "samples"),
+        (&["table", "build"], &["--albedo-nodes", "2", "--out", "/tmp"], "nodes"),
+    ];
+    for (command, changes, needle) in cases {
+        fails_with(&with_options(command, changes), needle);
     }
-    fails_with(
-        &[
-            "table",
-            "lookup",
-            "--albedo",
-            "0.5",
-            "--optical-thickness",
-            "-1",
-            "--convention",
-            "device_45_0",
-        ],
-        "optical_thickness",
-    );
-    fails_with(
-        &[
-            "table",
-            "lookup",
-            "--albedo",
-            "0.5",
-            "--optical-thickness",
-            "1",
-            "--convention",
-            "sce",
-        ],
-        "normal_diffuse_sce",
-    );
-    fails_with(
-        &[
-            "table",
-            "invert",
-            "--reflectance",
-            "1.8",
-            "--optical-thickness",
-            "inf",
-            "--convention",
-            "device_45_0",
-        ],
-        "outside",
-    );
-    fails_with(
-        &[
-            "table",
-            "invert",
-            "--reflectance",
-            "0.6",
-            "--optical-thickness",
-            "0.1",
-            "--convention",
-            "normal_diffuse_sce",
-        ],
-        "outside",
-    );
-    fails_with(
-        &[
-            "table",
-            "lookup",
-            "--albedo",
-            "0.5",
-            "--optical-thickness",
-            "1",
-            "--convention",
-            "device_45_0",
-            "--table",
-            "/nonexistent/t.json",
-        ],
-        "/nonexistent/t.json",
-    );
-    fails_with(&["table", "check", "--samples", "0"], "samples");
-    fails_with(
-        &["table", "build", "--albedo-nodes", "2", "--out", "/tmp"],
-        "nodes",
-    );
 }
 
 #[test]

@@ -4,68 +4,15 @@
 //! locally and fails under CI.
 
 use std::path::Path;
-use std::process::Command;
-use std::time::{Duration, Instant};
 
-struct Tmux {
-    name: String,
-}
+use std::time::Duration;
 
-impl Tmux {
-    fn keys(&self, keys: &[&str]) {
-        let st = Command::new("tmux")
-            .args(["send-keys", "-t", &self.name])
-            .args(keys)
-            .status()
-            .unwrap();
-        assert!(st.success());
-    }
-    fn screen(&self) -> String {
-        let out = Command::new("tmux")
-            .args(["capture-pane", "-p", "-t", &self.name])
-            .output()
-            .unwrap();
-        String::from_utf8_lossy(&out.stdout).into_owned()
-    }
-    /// Wait until the screen shows `text`; panics with the screen after `secs`.
-    fn wait_for(&self, text: &str, secs: u64) -> String {
-        let t0 = Instant::now();
-        loop {
-            let s = self.screen();
-            if s.contains(text) {
-                return s;
-            }
-            if t0.elapsed() > Duration::from_secs(secs) {
-                panic!("timed out waiting for {text:?}; the screen was:\n{s}");
-            }
-            std::thread::sleep(Duration::from_millis(150));
-        }
-    }
-}
-
-impl Drop for Tmux {
-    fn drop(&mut self) {
-        let _ = Command::new("tmux")
-            .args(["kill-session", "-t", &self.name])
-            .status();
-    }
-}
-
-fn have_tmux() -> bool {
-    Command::new("tmux")
-        .arg("-V")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
+mod support;
+use support::tmux::{tmux_or_skip, Tmux};
 
 #[test]
 fn demo_recipe_plan_and_two_bench_weighings_in_tmux() {
-    if !have_tmux() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "tmux is missing under CI (.ci/run installs it)"
-        );
-        eprintln!("skipped: tmux is not installed");
+    if !tmux_or_skip() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -78,24 +25,7 @@ fn demo_recipe_plan_and_two_bench_weighings_in_tmux() {
         bin = env!("CARGO_BIN_EXE_tintlab"),
         demo = demo_db.display()
     );
-    let t = Tmux {
-        name: format!("tintlab-e2e-{}", std::process::id()),
-    };
-    let st = Command::new("tmux")
-        .args([
-            "new-session",
-            "-d",
-            "-s",
-            &t.name,
-            "-x",
-            "120",
-            "-y",
-            "40",
-            &cmd,
-        ])
-        .status()
-        .unwrap();
-    assert!(st.success());
+    let t = Tmux::start(format!("tintlab-e2e-{}", std::process::id()), &cmd);
     t.wait_for("Open plans", 30);
 
     // Targets: a recipe for the strawberry target, computed in the background.

@@ -9,39 +9,14 @@
 //! model miss). The Monte Carlo + device-simulator loop is `tests/replica_loop.rs`.
 
 mod replica_support;
+mod support;
 
 use std::collections::BTreeMap;
 
 use replica_support::*;
 use tintlab_fit::correct::{correct_recipe, CorrectionOptions, ReplicaInput};
-use tintlab_fit::synth::{measure_by_model, slabs_of, MeasureSpec};
 use tintlab_measure::Measurement;
 use tintlab_model::PigmentSet;
-
-fn model_measure(
-    name: &str,
-    set: &PigmentSet,
-    f: &BTreeMap<String, f64>,
-    d_mm: f64,
-    seed: u64,
-) -> Measurement {
-    let m = model();
-    let slabs = slabs_of(&set.mix(f).unwrap(), Some(d_mm), set.eta);
-    measure_by_model(
-        name,
-        &slabs,
-        m.as_ref(),
-        &MeasureSpec {
-            seed,
-            ..Default::default()
-        },
-    )
-    .unwrap()
-}
-
-fn fr(pairs: &[(&str, f64)]) -> BTreeMap<String, f64> {
-    pairs.iter().map(|(k, v)| (k.to_string(), *v)).collect()
-}
 
 #[test]
 fn recipe_reads_sets_and_targets_from_the_lab() {
@@ -74,20 +49,33 @@ fn recipe_reads_sets_and_targets_from_the_lab() {
     let older_file = dir.path().join("older.json");
     std::fs::write(&older_file, serde_json::to_string(&older).unwrap()).unwrap();
 
-    // The stored target by name with the newest set == the files.
-    let from_lab = json(&db, &["recipe", "mint", "--json"]);
-    let from_files = json(
-        &db,
-        &[
-            "recipe",
-            target_file.to_str().unwrap(),
-            "--pigments",
-            set_file.to_str().unwrap(),
-            "--json",
-        ],
-    );
-    assert_eq!(from_lab["fractions"], from_files["fractions"]);
-    assert_eq!(from_lab["distance"], from_files["distance"]);
+    // The stored target by name (newest set, or the set named) == the files.
+    let target_path = target_file.to_str().unwrap();
+    let pairs: [(&[&str], &std::path::Path); 3] = [
+        (&[], &set_file),
+        (&["--pigment-set", "papas2013-table1"], &set_file),
+        (&["--pigment-set", "table1-perturbed"], &older_file),
+    ];
+    let mut from_lab = Vec::new();
+    for (options, file) in pairs {
+        let lab = json(
+            &db,
+            &[&["recipe", "mint"][..], options, &["--json"]].concat(),
+        );
+        let files = json(
+            &db,
+            &[
+                "recipe",
+                target_path,
+                "--pigments",
+                file.to_str().unwrap(),
+                "--json",
+            ],
+        );
+        assert_eq!(lab["fractions"], files["fractions"], "{options:?}");
+        assert_eq!(lab["distance"], files["distance"], "{options:?}");
+        from_lab.push(lab);
+    }
     for key in [
         "fractions",
         "predicted",
@@ -96,55 +84,31 @@ fn recipe_reads_sets_and_targets_from_the_lab() {
         "iterations",
         "seconds",
     ] {
-        assert!(from_lab.get(key).is_some(), "{key}");
+        assert!(from_lab[0].get(key).is_some(), "{key}");
     }
-    let by_name = json(
-        &db,
-        &[
-            "recipe",
-            "mint",
-            "--pigment-set",
-            "papas2013-table1",
-            "--json",
-        ],
-    );
-    assert_eq!(by_name["fractions"], from_files["fractions"]);
-    let old = json(
-        &db,
-        &[
-            "recipe",
-            "mint",
-            "--pigment-set",
-            "table1-perturbed",
-            "--json",
-        ],
-    );
-    let old_files = json(
-        &db,
-        &[
-            "recipe",
-            target_file.to_str().unwrap(),
-            "--pigments",
-            older_file.to_str().unwrap(),
-            "--json",
-        ],
-    );
-    assert_eq!(old["fractions"], old_files["fractions"]);
-    assert_ne!(old["fractions"], from_lab["fractions"]);
+    assert_ne!(from_lab[2]["fractions"], from_lab[0]["fractions"]);
 
-    let e = fails(&db, &["recipe", "ghost", "--json"]);
-    assert!(
-        e.contains("no target named 'ghost'") && e.contains("stored targets: mint"),
-        "{e}"
-    );
-    let e = fails(&db, &["recipe", "mint", "--pigment-set", "nope", "--json"]);
-    assert!(
-        e.contains("no pigment set named 'nope'") && e.contains("'papas2013-table1'"),
-        "{e}"
-    );
-    // Local method from the lab: no measured samples yet.
-    let e = fails(&db, &["recipe", "mint", "--method", "local", "--json"]);
-    assert!(e.contains("no measured samples"), "{e}");
+    let cases: [(&[&str], &[&str]); 3] = [
+        (
+            &["recipe", "ghost", "--json"],
+            &["no target named 'ghost'", "stored targets: mint"],
+        ),
+        (
+            &["recipe", "mint", "--pigment-set", "nope", "--json"],
+            &["no pigment set named 'nope'", "'papas2013-table1'"],
+        ),
+        // Local method from the lab: no measured samples yet.
+        (
+            &["recipe", "mint", "--method", "local", "--json"],
+            &["no measured samples"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let e = fails(&db, args);
+        for n in needles {
+            assert!(e.contains(n), "{args:?}: {n:?} missing from {e}");
+        }
+    }
 }
 
 /// A lab with the true set, a stored target and a replica "R1" of it poured with `red_factor`
@@ -311,14 +275,16 @@ fn bad_replicas_give_clear_errors() {
         expiry: None,
     })
     .unwrap();
+    // R3 was made to the set's recipe, but magenta went in at the bench (`replica add` refuses
+    // a recipe with a pigment outside its set, so the other pigment comes from the weighings).
     let odd = fr(&[("white", 0.002), ("magenta", 0.0002)]);
-    make_replica(
+    weigh_replica(&mut s, "R3", &odd, &BTreeMap::new());
+    register_replica(
         &mut s,
         "R3",
         "rose",
         "rose-3",
-        &odd,
-        &BTreeMap::new(),
+        &lab.planned,
         &truth.name,
         5.0,
     );
@@ -331,74 +297,63 @@ fn bad_replicas_give_clear_errors() {
     s.save_pigment_set(&serde_json::to_value(&other_set).unwrap(), "copy")
         .unwrap();
 
-    let e = fails(
-        db,
-        &["recipe", "correct", "teal", "--replica", "R1", "--json"],
-    );
-    assert!(
-        e.contains("'R1' is a replica of target 'rose', not 'teal'")
-            && e.contains("it has none recorded yet"),
-        "{e}"
-    );
-    let e = fails(
-        db,
-        &["recipe", "correct", "rose", "--replica", "R2", "--json"],
-    );
-    assert!(e.contains("replica 'R2' has no measurement yet"), "{e}");
-    let e = fails(
-        db,
-        &["recipe", "correct", "rose", "--replica", "R3", "--json"],
-    );
-    assert!(
-        e.contains("contains pigment 'magenta'") && e.contains("another pigment set"),
-        "{e}"
-    );
-    let e = fails(
-        db,
-        &[
-            "recipe",
-            "correct",
-            "rose",
-            "--replica",
+    // (target, replica, further options, what the error must say)
+    let cases: [(&str, &str, &[&str], &[&str]); 8] = [
+        (
+            "teal",
             "R1",
-            "--pigment-set",
-            "other set",
-            "--json",
-        ],
-    );
-    assert!(
-        e.contains("made to a recipe from pigment set 'papas2013-table1', not 'other set'"),
-        "{e}"
-    );
-    let e = fails(
-        db,
-        &["recipe", "correct", "rose", "--replica", "F-R1", "--json"],
-    );
-    assert!(e.contains("'F-R1' is not recorded as a replica"), "{e}");
-    let e = fails(
-        db,
-        &["recipe", "correct", "rose", "--replica", "NOPE", "--json"],
-    );
-    assert!(e.contains("no container labelled 'NOPE'"), "{e}");
-    let e = fails(
-        db,
-        &["recipe", "correct", "ghost", "--replica", "R1", "--json"],
-    );
-    assert!(e.contains("no target named 'ghost'"), "{e}");
-    let e = fails(
-        db,
-        &[
-            "recipe",
-            "correct",
+            &[],
+            &[
+                "'R1' is a replica of target 'rose', not 'teal'",
+                "it has none recorded yet",
+            ],
+        ),
+        ("rose", "R2", &[], &["replica 'R2' has no measurement yet"]),
+        (
             "rose",
-            "--replica",
+            "R3",
+            &[],
+            &["contains pigment 'magenta'", "another pigment set"],
+        ),
+        (
+            "rose",
             "R1",
-            "--database-weight",
-            "0",
-            "--json",
-        ],
+            &["--pigment-set", "other set"],
+            &["made to a recipe from pigment set 'papas2013-table1', not 'other set'"],
+        ),
+        (
+            "rose",
+            "F-R1",
+            &[],
+            &["'F-R1' is not recorded as a replica"],
+        ),
+        ("rose", "NOPE", &[], &["no container labelled 'NOPE'"]),
+        ("ghost", "R1", &[], &["no target named 'ghost'"]),
+        (
+            "rose",
+            "R1",
+            &["--database-weight", "0"],
+            &["database weight 0 must be in (0, 1]"],
+        ),
+    ];
+    let before = support::lab::dump(db);
+    for (target, replica, options, needles) in cases {
+        let args = [
+            &["recipe", "correct", target, "--replica", replica][..],
+            options,
+            &["--json"],
+        ]
+        .concat();
+        let e = fails(db, &args);
+        for n in needles {
+            assert!(e.contains(n), "{args:?}: {n:?} missing from {e}");
+        }
+    }
+    assert_eq!(
+        support::lab::dump(db),
+        before,
+        "a refused correction changed the lab"
     );
-    assert!(e.contains("database weight 0 must be in (0, 1]"), "{e}");
     // Nothing above changed the lab; the good replica still corrects.
     let o = tintlab(
         db,

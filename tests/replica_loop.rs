@@ -1,8 +1,9 @@
 //! The simulated replica loop (issue 13): a target, a pigment set perturbed 10-30 % from the
 //! truth standing for an imperfect database, replicas "made" by recorded weighings and
 //! "measured" by the Monte Carlo with the TRUE pigments through the device simulator. Each
-//! replica goes through the real CLI: `recipe TARGET --db LAB` for the first recipe, then
-//! `recipe correct TARGET --replica R --db LAB` for the next. Within three replicas the distance
+//! replica goes through the real CLI as a technician runs the loop: `recipe TARGET --db LAB`
+//! for the first recipe, `replica add R --target TARGET --recipe NAME` to register the weighed
+//! sample, then `recipe correct TARGET --replica R --db LAB` for the next. Within three replicas the distance
 //! to the target must fall to at most half the first replica's, and the first replica must be
 //! clearly off (above 3x the measurement noise floor: two captures of the target's own
 //! composition), so the check cannot pass on noise alone.
@@ -10,11 +11,13 @@
 //! `cargo test -p tintlab --test replica_loop -- --nocapture` prints the sequence.
 
 mod replica_support;
+mod support;
 
 use std::collections::BTreeMap;
 
 use replica_support::*;
 use tintlab_fit::correct::replica_distance;
+use tintlab_store::Replica;
 
 fn fmt(f: &BTreeMap<String, f64>) -> String {
     f.iter()
@@ -71,6 +74,8 @@ fn three_replicas_halve_the_distance_to_the_target() {
 
     // Recipe 1: the global method with the lab's newest (imperfect) set and the stored target.
     let first = json(&db, &["recipe", "peach", "--json"]);
+    let first_file = dir.path().join("peach-1.json");
+    std::fs::write(&first_file, first.to_string()).unwrap();
     let mut recipe = fractions(&first["fractions"]);
     println!(
         "target 'peach' (true composition {}), {thickness_mm} mm",
@@ -84,16 +89,36 @@ fn three_replicas_halve_the_distance_to_the_target() {
     let mut distances = Vec::new();
     for k in 1..=3u64 {
         let label = format!("R{k}");
-        let rep = make_replica(
-            &mut s,
+        // Weighed at the bench, then registered as a technician does: the first recipe from
+        // its file, the later ones by the name `recipe correct --save-recipe` stored them as.
+        weigh_replica(&mut s, &label, &recipe, &BTreeMap::new());
+        let thickness = thickness_mm.to_string();
+        let recipe_name = format!("peach-{k}");
+        let source = if k == 1 {
+            ["--recipe-file", first_file.to_str().unwrap()]
+        } else {
+            ["--recipe", recipe_name.as_str()]
+        };
+        let add = [
+            "replica",
+            "add",
             &label,
+            "--target",
             "peach",
-            &format!("peach-{k}"),
-            &recipe,
-            &BTreeMap::new(),
+            "--pigment-set",
             &imperfect.name,
-            thickness_mm,
+            "--thickness",
+            &thickness,
+            "--json",
+        ];
+        let rep: Replica =
+            serde_json::from_value(json(&db, &[&add[..], &source[..]].concat())).unwrap();
+        assert_eq!(
+            fractions(&rep.recipe["fractions"]),
+            recipe,
+            "registered with the recipe it was made to"
         );
+        assert_eq!(rep.thickness_mm, Some(thickness_mm));
         let m = measure(
             &label,
             &truth,
@@ -105,9 +130,19 @@ fn three_replicas_halve_the_distance_to_the_target() {
         );
         s.add_measurement(&label, &serde_json::to_value(&m).unwrap())
             .unwrap();
+        let next_name = format!("peach-{}", k + 1);
         let c = json(
             &db,
-            &["recipe", "correct", "peach", "--replica", &label, "--json"],
+            &[
+                "recipe",
+                "correct",
+                "peach",
+                "--replica",
+                &label,
+                "--save-recipe",
+                &next_name,
+                "--json",
+            ],
         );
         for key in [
             "fractions",

@@ -5,66 +5,26 @@
 //! variation's colour for it -> undo goes back; name clashes and out-of-gamut variations are
 //! refused with a message; snapshots of the screen.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
-use chrono::{NaiveDate, TimeZone, Utc};
-use ratatui::backend::TestBackend;
 use ratatui::style::Color;
-use ratatui::Terminal;
-use tintlab::demo::{self, DemoOptions};
 use tintlab::tui::editor::{self, current_data, current_recipe};
-use tintlab::tui::{view, Action, KeyMap, Screen, Session};
+use tintlab::tui::{Action, Screen, Session};
 use tintlab_edit::tintlab_color::{delta_e2000, ColorPipeline, Illuminant, Observer};
 use tintlab_edit::Appearance;
 use tintlab_model::Recipe;
 
 const WAIT: Duration = Duration::from_secs(60);
 
-fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
-}
+mod support;
+use support::cli::data_dir;
+use support::tui::{demo_session, pin, render, terminal, type_text};
 
+/// The demo lab (1000 photons per band, seed 5) opened today, times pinned.
 fn session(dir: &tempfile::TempDir, truecolor: bool) -> Session {
-    let db = dir.path().join("demo.sqlite");
-    demo::seed(
-        &db,
-        &data_dir(),
-        &DemoOptions {
-            photons_per_band: 1000,
-            seed: 5,
-        },
-    )
-    .unwrap();
-    let store = tintlab_store::Store::open(&db).unwrap();
-    let mut s = Session::new(
-        store,
-        KeyMap::default(),
-        truecolor,
-        chrono::Local::now().date_naive(),
-        data_dir(),
-    )
-    .unwrap();
-    s.app.operator = "tester".into();
+    let (mut s, _) = demo_session(dir, 1000, 5, truecolor, chrono::Local::now().date_naive());
     pin(&mut s);
     s
-}
-
-fn pin(s: &mut Session) {
-    s.app.lab.pin_times(
-        NaiveDate::from_ymd_opt(2026, 12, 1).unwrap(),
-        Utc.with_ymd_and_hms(2026, 12, 1, 9, 30, 0).unwrap(),
-    );
-}
-
-fn terminal(s: &Session, w: u16, h: u16) -> Terminal<TestBackend> {
-    let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
-    t.draw(|f| view::render(f, &s.app)).unwrap();
-    t
-}
-
-fn render(s: &Session, w: u16, h: u16) -> String {
-    terminal(s, w, h).backend().to_string()
 }
 
 /// Wait until the selected recipe's variations are in.
@@ -76,12 +36,6 @@ fn computed(s: &mut Session) {
             "no variations after {WAIT:?}"
         );
         editor::poll(s, Some(Duration::from_millis(200)));
-    }
-}
-
-fn type_text(s: &mut Session, text: &str) {
-    for c in text.chars() {
-        s.dispatch(Action::Type(c));
     }
 }
 

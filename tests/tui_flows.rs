@@ -5,45 +5,17 @@
 use std::path::PathBuf;
 
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
-use tintlab::demo::{self, DemoOptions};
-use tintlab::tui::action::LiveReading;
 use tintlab::tui::{Action, KeyMap, Screen, Session};
 
-fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
-}
+mod support;
+use support::cli::data_dir;
+use support::tui::{demo_session, reading};
 
+/// The demo lab (1000 photons per band, seed 3) with a named balance, opened today.
 fn session(dir: &tempfile::TempDir) -> (Session, PathBuf) {
-    let db = dir.path().join("demo.sqlite");
-    demo::seed(
-        &db,
-        &data_dir(),
-        &DemoOptions {
-            photons_per_band: 1000,
-            seed: 3,
-        },
-    )
-    .unwrap();
-    let store = tintlab_store::Store::open(&db).unwrap();
-    let mut s = Session::new(
-        store,
-        KeyMap::default(),
-        false,
-        chrono::Local::now().date_naive(),
-        data_dir(),
-    )
-    .unwrap();
+    let (mut s, db) = demo_session(dir, 1000, 3, false, chrono::Local::now().date_naive());
     s.app.balance.name = Some("test balance".into());
-    s.app.operator = "tester".into();
     (s, db)
-}
-
-fn reading(g: f64, stable: bool) -> Action {
-    Action::Reading(LiveReading {
-        grams: g,
-        stable,
-        raw: format!("S {} {g:.2} g", if stable { "S" } else { "D" }),
-    })
 }
 
 #[test]

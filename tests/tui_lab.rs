@@ -8,66 +8,36 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use chrono::{NaiveDate, TimeZone, Utc};
 use ratatui::backend::TestBackend;
 use ratatui::Terminal;
-use tintlab::demo::{self, DemoOptions};
+use tintlab::demo;
 use tintlab::tui::measurements::Origin;
 use tintlab::tui::task::{Progress, TaskView};
-use tintlab::tui::{view, Action, KeyMap, Screen, Session};
+use tintlab::tui::{view, Action, Screen, Session};
 use tintlab_fit::forward::SlabBand;
 use tintlab_model::{PigmentSet, BANDS};
 
 const WAIT: Duration = Duration::from_secs(120);
 
-fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
-}
+mod support;
+use support::cli::data_dir;
+use support::tui::{demo_session, pin, type_text};
 
+/// The demo lab (1000 photons per band, seed 3) opened today, times pinned.
 fn session(dir: &tempfile::TempDir) -> (Session, PathBuf) {
-    let db = dir.path().join("demo.sqlite");
-    demo::seed(
-        &db,
-        &data_dir(),
-        &DemoOptions {
-            photons_per_band: 1000,
-            seed: 3,
-        },
-    )
-    .unwrap();
-    let store = tintlab_store::Store::open(&db).unwrap();
-    let mut s = Session::new(
-        store,
-        KeyMap::default(),
-        false,
-        chrono::Local::now().date_naive(),
-        data_dir(),
-    )
-    .unwrap();
-    s.app.operator = "tester".into();
-    s.app.lab.pin_times(
-        NaiveDate::from_ymd_opt(2026, 12, 1).unwrap(),
-        Utc.with_ymd_and_hms(2026, 12, 1, 9, 30, 0).unwrap(),
-    );
+    let (mut s, db) = demo_session(dir, 1000, 3, false, chrono::Local::now().date_naive());
+    pin(&mut s);
     (s, db)
 }
 
 fn render(s: &Session) -> String {
-    let mut t = Terminal::new(TestBackend::new(120, 40)).unwrap();
-    t.draw(|f| view::render(f, &s.app)).unwrap();
-    t.backend().to_string()
+    support::tui::render(s, 120, 40)
 }
 
 /// The frame with the temporary directory's random name masked (same width).
 fn masked(text: &str, dir: &tempfile::TempDir) -> String {
     let p = dir.path().display().to_string();
     text.replace(&p, &format!("{:<w$}", "/tmp/<dir>", w = p.chars().count()))
-}
-
-fn type_text(s: &mut Session, text: &str) {
-    for c in text.chars() {
-        s.dispatch(Action::Type(c));
-    }
 }
 
 /// Import `path` through the prompt and wait for the worker.

@@ -3,52 +3,19 @@
 //! lab, print, and read the PDFs back (pdftotext): every step's label and target grams in
 //! working order, every container's label id. Plus the builder's screens as insta snapshots.
 
-use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
 
-use chrono::{NaiveDate, TimeZone, Utc};
-use ratatui::backend::TestBackend;
-use ratatui::Terminal;
-use tintlab::demo::{self, DemoOptions};
-use tintlab::tui::{view, Action, KeyMap, Screen, Session};
+use tintlab::tui::{Action, Screen, Session};
 
-fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
-}
+mod support;
+use support::tui::{day, demo_session, pin, render};
 
-fn day() -> NaiveDate {
-    NaiveDate::from_ymd_opt(2026, 12, 1).unwrap()
-}
-
+/// The demo lab (1000 photons per band, seed 5) opened on the pinned day, times pinned.
 fn session(dir: &tempfile::TempDir) -> Session {
-    let db = dir.path().join("demo.sqlite");
-    demo::seed(
-        &db,
-        &data_dir(),
-        &DemoOptions {
-            photons_per_band: 1000,
-            seed: 5,
-        },
-    )
-    .expect("seeding the demo lab");
-    let store = tintlab_store::Store::open(&db).unwrap();
-    let mut s = Session::new(store, KeyMap::default(), false, day(), data_dir()).unwrap();
+    let (mut s, _) = demo_session(dir, 1000, 5, false, day());
     pin(&mut s);
-    s.app.operator = "tester".into();
     s
-}
-
-fn pin(s: &mut Session) {
-    s.app
-        .lab
-        .pin_times(day(), Utc.with_ymd_and_hms(2026, 12, 1, 9, 30, 0).unwrap());
-}
-
-fn render(s: &Session, w: u16, h: u16) -> String {
-    let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
-    t.draw(|f| view::render(f, &s.app)).unwrap();
-    t.backend().to_string()
 }
 
 fn pdftotext(path: &std::path::Path) -> String {
@@ -190,27 +157,15 @@ fn builder_refuses_clearly_and_cancels() {
     assert_eq!(s.app.batch.printed.len(), 1);
     assert!(s.app.batch.printed[0].protocol.exists() && s.app.batch.printed[0].labels.exists());
     s.dispatch(Action::NewBatch);
-    s.dispatch(Action::PlanBatch);
-    assert!(s
-        .app
-        .message
-        .as_deref()
-        .unwrap()
-        .contains("pick recipes first"));
-    s.dispatch(Action::SaveResult);
-    assert!(s
-        .app
-        .message
-        .as_deref()
-        .unwrap()
-        .contains("plan the batch first"));
-    s.dispatch(Action::Print);
-    assert!(s
-        .app
-        .message
-        .as_deref()
-        .unwrap()
-        .contains("plan the batch first"));
+    for (action, says) in [
+        (Action::PlanBatch, "pick recipes first"),
+        (Action::SaveResult, "plan the batch first"),
+        (Action::Print, "plan the batch first"),
+    ] {
+        s.dispatch(action);
+        let message = s.app.message.as_deref().unwrap_or_default();
+        assert!(message.contains(says), "{says:?} missing from {message:?}");
+    }
     // Picking twice unpicks; the mass stays within its limits.
     s.dispatch(Action::Select);
     s.dispatch(Action::Select);

@@ -2,59 +2,17 @@
 //! compared with committed insta snapshots. Times are pinned and the Monte Carlo is seeded, so
 //! the renders are deterministic.
 
-use std::path::PathBuf;
-
-use chrono::{NaiveDate, TimeZone, Utc};
-use ratatui::backend::TestBackend;
-use ratatui::Terminal;
-use tintlab::demo::{self, DemoOptions};
 use tintlab::tui::action::LiveReading;
-use tintlab::tui::{view, Action, KeyMap, Screen, Session};
+use tintlab::tui::{Action, Screen, Session};
 
-fn data_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
-}
+mod support;
+use support::tui::{demo_session, pin, render};
 
-fn day() -> NaiveDate {
-    NaiveDate::from_ymd_opt(2026, 12, 1).unwrap()
-}
-
-/// A session on a fresh demo lab with pinned times, no balance.
+/// A session on a fresh demo lab (2000 photons per band, seed 7) with pinned times, no balance.
 fn session(dir: &tempfile::TempDir) -> Session {
-    let db = dir.path().join("demo.sqlite");
-    demo::seed(
-        &db,
-        &data_dir(),
-        &DemoOptions {
-            photons_per_band: 2000,
-            seed: 7,
-        },
-    )
-    .expect("seeding the demo lab");
-    let store = tintlab_store::Store::open(&db).unwrap();
-    let mut s = Session::new(
-        store,
-        KeyMap::default(),
-        false,
-        chrono::Local::now().date_naive(),
-        data_dir(),
-    )
-    .unwrap();
+    let (mut s, _) = demo_session(dir, 2000, 7, false, chrono::Local::now().date_naive());
     pin(&mut s);
-    s.app.operator = "tester".into();
     s
-}
-
-fn pin(s: &mut Session) {
-    s.app
-        .lab
-        .pin_times(day(), Utc.with_ymd_and_hms(2026, 12, 1, 9, 30, 0).unwrap());
-}
-
-fn render(s: &Session, w: u16, h: u16) -> String {
-    let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
-    t.draw(|f| view::render(f, &s.app)).unwrap();
-    t.backend().to_string()
 }
 
 #[test]

@@ -3,8 +3,11 @@
 //! before the next addition shows. On start it finds the plan in the database (or stores it) and
 //! resumes at the step where the recorded weighings leave off. When a step's ratios cannot be
 //! restored it re-optimises the part with the poured amounts fixed ([`reopt`]) and records the
-//! technician's decision with the step's next weighing.
+//! technician's decision as its own row the moment the key is pressed ([`new_decision`]), so a
+//! crash between the decision and the next weighing loses nothing. [`port`] opens a real
+//! balance (the same for the headless runner and the TUI bench screen).
 
+pub mod port;
 pub mod reopt;
 
 use std::path::{Path, PathBuf};
@@ -16,10 +19,14 @@ use tintlab_balance::{
     SimulatedBalance, StabilityConfig,
 };
 use tintlab_bench::{
-    Confirmed, Decision, Effect, Event, Key, Machine, Phase, ProposalState, Recorded, View,
+    Confirmed, Decision, Effect, Event, Key, Machine, MachineError, Phase, ProposalState, Recorded,
+    Taken, View,
 };
-use tintlab_dilution::Plan;
-use tintlab_store::{NewWeighing, PlanId, PlanProgress, PlanStatus, Store, Target};
+use tintlab_dilution::{Plan, SourceKind};
+use tintlab_store::{
+    BenchDecision, ContainerState, DecisionKind, NewDecision, NewWeighing, PlanId, PlanProgress,
+    PlanStatus, Store, Target,
+};
 
 /// Read a plan file (the planner's `--out` JSON).
 pub fn read_plan(path: &Path) -> Result<Plan> {
@@ -48,6 +55,138 @@ pub fn find_plan(store: &Store, name: &str, plan: &Plan) -> Result<Option<PlanId
 /// The confirmed weighings of a plan in order, as the machine replays them (corrections apply
 /// to the weighing they correct), with the decisions their notes carry.
 pub fn recorded(progress: &PlanProgress) -> Vec<Recorded> {
+    replay(progress, &[]).0
+}
+
+/// A recorded decision as the machine takes it.
+pub fn machine_decision(d: &BenchDecision) -> Decision {
+    match d.decision {
+        DecisionKind::Accepted => Decision::Reoptimised {
+            targets_g: d.targets_g.clone(),
+            summary: d.summary.clone(),
+        },
+        DecisionKind::Declined => Decision::Declined {
+            summary: d.summary.clone(),
+        },
+    }
+}
+
+/// What a resumed machine replays: the confirmed weighings, each with the decision taken just
+/// before it (a decision row placed after the previous weighing; else, for databases from before
+/// the decision table, the decision its note carries), and the decision taken after the last
+/// weighing, if any. A stuck step takes the first decision recorded for it.
+pub fn replay(
+    progress: &PlanProgress,
+    decisions: &[BenchDecision],
+) -> (Vec<Recorded>, Option<Decision>) {
+    let entries = confirmed_weighings(progress);
+    let mut from_rows: Vec<Option<Decision>> = vec![None; entries.len()];
+    let mut trailing = None;
+    for d in decisions {
+        let next = entries
+            .iter()
+            .position(|(id, _)| d.after_weighing_id.is_none_or(|after| *id > after));
+        let slot = match next {
+            Some(k) => &mut from_rows[k],
+            None => &mut trailing,
+        };
+        if slot.is_none() {
+            *slot = Some(machine_decision(d));
+        }
+    }
+    let list = entries
+        .into_iter()
+        .zip(from_rows)
+        .map(|((_, mut r), row)| {
+            if row.is_some() {
+                r.decision = row;
+            }
+            r
+        })
+        .collect();
+    (list, trailing)
+}
+
+/// The machine where the plan's weighings and decisions leave it.
+pub fn resume(
+    plan: Plan,
+    progress: &PlanProgress,
+    decisions: &[BenchDecision],
+) -> Result<Machine, MachineError> {
+    let (list, trailing) = replay(progress, decisions);
+    Machine::resume_decided(plan, &list, trailing.as_ref())
+}
+
+/// The decision row for a decision taken at the bench.
+pub fn new_decision(plan_id: PlanId, t: &Taken, operator: &str) -> Result<NewDecision> {
+    let (decision, summary) = match &t.decision {
+        Decision::Reoptimised { summary, .. } => (DecisionKind::Accepted, summary),
+        Decision::Declined { summary } => (DecisionKind::Declined, summary),
+    };
+    Ok(NewDecision {
+        plan_id,
+        step_id: t.step_id.clone(),
+        decision,
+        reason: t.reason.clone(),
+        targets_g: t.targets_g.clone(),
+        proposal: t.proposal.as_ref().map(serde_json::to_value).transpose()?,
+        delta_e00_proposed: t.proposal.as_ref().map(|p| p.delta_e00_vs_plan.proposed),
+        delta_e00_declined: t.proposal.as_ref().map(|p| p.delta_e00_vs_plan.declined),
+        summary: summary.clone(),
+        operator: operator.to_string(),
+    })
+}
+
+/// Every input still to weigh draws on something the lab has: the plan's stock containers
+/// exist and are open, and its materials resolve to a container or lot of the inventory.
+pub fn check_sources(
+    m: &Machine,
+    containers: &[tintlab_store::Container],
+    lots: &[tintlab_store::Lot],
+) -> Result<(), Vec<String>> {
+    let Some((si, ii)) = m.position() else {
+        return Ok(());
+    };
+    let plan = m.plan();
+    let mut missing: Vec<String> = Vec::new();
+    for (i, step) in plan.steps.iter().enumerate().skip(si) {
+        for (j, input) in step.inputs.iter().enumerate() {
+            if (i == si && j < ii) || input.source == SourceKind::Step {
+                continue;
+            }
+            let problem = match input.source {
+                SourceKind::Stock => match containers.iter().find(|c| c.label == input.from) {
+                    None => Some(format!(
+                        "no container labelled {} (step {})",
+                        input.from, step.id
+                    )),
+                    Some(c) if c.state != ContainerState::Open => Some(format!(
+                        "container {} is {} (step {})",
+                        c.label,
+                        c.state.as_str(),
+                        step.id
+                    )),
+                    Some(_) => None,
+                },
+                _ => crate::tui::bench::resolve_source(plan, input, containers, lots)
+                    .err()
+                    .map(|e| format!("{e} (step {})", step.id)),
+            };
+            if let Some(p) = problem {
+                if !missing.contains(&p) {
+                    missing.push(p);
+                }
+            }
+        }
+    }
+    if missing.is_empty() {
+        Ok(())
+    } else {
+        Err(missing)
+    }
+}
+
+fn confirmed_weighings(progress: &PlanProgress) -> Vec<(i64, Recorded)> {
     let mut out: Vec<(i64, Recorded)> = Vec::new();
     for w in &progress.weighings {
         match (w.corrects, &w.step_id) {
@@ -67,7 +206,7 @@ pub fn recorded(progress: &PlanProgress) -> Vec<Recorded> {
             _ => {}
         }
     }
-    out.into_iter().map(|(_, r)| r).collect()
+    out
 }
 
 /// The note of a confirmed weighing: the override flag and the decision taken before it.
@@ -146,6 +285,8 @@ pub struct Status {
     pub total_steps: usize,
     pub current_step: Option<String>,
     pub weighings: Vec<tintlab_store::Weighing>,
+    /// The decisions on re-optimisation proposals, oldest first.
+    pub decisions: Vec<BenchDecision>,
 }
 
 pub fn status(db: &Path, plan_path: &Path) -> Result<Status> {
@@ -162,21 +303,67 @@ pub fn status(db: &Path, plan_path: &Path) -> Result<Status> {
             total_steps,
             current_step: plan.steps.first().map(|s| s.id.clone()),
             weighings: vec![],
+            decisions: vec![],
         });
     };
     let progress = store.plan_progress(id)?;
-    let machine = Machine::resume_recorded(plan, &recorded(&progress))?;
+    let decisions = store.decisions(id)?;
+    let machine = resume(plan, &progress, &decisions)?;
     Ok(Status {
         done_steps: progress.done_steps.len(),
         total_steps,
         current_step: machine.current_step_id(),
         weighings: progress.weighings,
+        decisions,
+    })
+}
+
+/// A lab with the plan in it, resumed from its records.
+pub struct Prepared {
+    pub store: Store,
+    pub plan_id: PlanId,
+    pub machine: Machine,
+}
+
+/// Open the lab (which must exist), find the plan in it or store it, resume the machine from
+/// the recorded weighings and decisions, and check the lab has what the rest of the plan draws.
+pub fn prepare(db: &Path, plan_path: &Path) -> Result<Prepared> {
+    let plan = read_plan(plan_path)?;
+    if !db.exists() {
+        bail!(
+            "no lab database at {}; give the lab with --db LAB (or create one with `tintlab db init`)",
+            db.display()
+        );
+    }
+    let mut store = Store::open(db)
+        .with_context(|| format!("cannot open the lab database {}", db.display()))?;
+    let name = plan_name(plan_path);
+    let plan_id = match find_plan(&store, &name, &plan)? {
+        Some(id) => id,
+        None => store.save_plan(&name, &serde_json::to_value(&plan)?, PlanStatus::Active)?,
+    };
+    let progress = store.plan_progress(plan_id)?;
+    let decisions = store.decisions(plan_id)?;
+    let machine = resume(plan, &progress, &decisions)
+        .context("cannot resume the plan from the recorded weighings")?;
+    if let Err(missing) = check_sources(&machine, &store.containers()?, &store.lots()?) {
+        bail!(
+            "the plan {} draws on what the lab {} does not have: {}. Give the --db of the lab the plan was made for, or add these to the inventory first",
+            plan_path.display(),
+            db.display(),
+            missing.join("; ")
+        );
+    }
+    Ok(Prepared {
+        store,
+        plan_id,
+        machine,
     })
 }
 
 /// Where the readings come from.
 pub enum BalanceSource {
-    Port(String),
+    Port(port::PortSpec),
     /// The in-process simulated balance; the headless driver pours on it.
     Simulate,
 }
@@ -256,6 +443,8 @@ pub struct Runner {
     pub machine: Machine,
     balance: SerialBalance,
     sim: Option<(SimulatedBalance, SimHandle)>,
+    /// Held while the runner owns a real port.
+    _lock: Option<port::PortLock>,
     operator: String,
     last_raw: String,
     /// The shipped data (reflectance tables for the forward model of a re-optimisation).
@@ -269,20 +458,17 @@ impl Runner {
         source: BalanceSource,
         operator: &str,
     ) -> Result<Runner> {
-        let plan = read_plan(plan_path)?;
-        let mut store = Store::open(db)
-            .with_context(|| format!("cannot open the lab database {}", db.display()))?;
-        let name = plan_name(plan_path);
-        let plan_id = match find_plan(&store, &name, &plan)? {
-            Some(id) => id,
-            None => store.save_plan(&name, &serde_json::to_value(&plan)?, PlanStatus::Active)?,
-        };
-        let progress = store.plan_progress(plan_id)?;
-        let machine = Machine::resume_recorded(plan, &recorded(&progress))
-            .context("cannot resume the plan from the recorded weighings")?;
+        let Prepared {
+            store,
+            plan_id,
+            machine,
+        } = prepare(db, plan_path)?;
         let mut config = BalanceConfig::new(ProtocolKind::MtSics);
-        let (path, sim) = match source {
-            BalanceSource::Port(p) => (p, None),
+        let (balance, sim, lock) = match source {
+            BalanceSource::Port(spec) => {
+                let (b, lock) = port::connect(&spec)?;
+                (b, None, Some(lock))
+            }
             BalanceSource::Simulate => {
                 let mut sc = SimConfig::new(ProtocolKind::MtSics);
                 sc.capacity_g = 2000.0;
@@ -298,17 +484,19 @@ impl Runner {
                     window: Duration::from_millis(60),
                 };
                 config.timeouts.poll_interval = Duration::from_millis(10);
-                (h.path().to_string_lossy().into_owned(), Some((sim, h)))
+                let path = h.path().to_string_lossy().into_owned();
+                let balance = SerialBalance::open(&path, config)
+                    .with_context(|| format!("cannot open the balance on {path}"))?;
+                (balance, Some((sim, h)), None)
             }
         };
-        let balance = SerialBalance::open(&path, config)
-            .with_context(|| format!("cannot open the balance on {path}"))?;
         let mut runner = Runner {
             store,
             plan_id,
             machine,
             balance,
             sim,
+            _lock: lock,
             operator: operator.to_string(),
             last_raw: String::new(),
             data_dir: crate::paths::shipped_data_dir(),
@@ -340,6 +528,13 @@ impl Runner {
                 if let Err(e) = self.balance.tare() {
                     self.machine.handle(Event::Fault(e.to_string()));
                 }
+            }
+            Effect::Decided(t) => {
+                // At once: a crash before the next weighing must not lose the decision.
+                let d = new_decision(self.plan_id, &t, &self.operator)?;
+                self.store
+                    .record_decision(&d)
+                    .context("the decision was NOT recorded")?;
             }
             Effect::Record(c) => {
                 let ev = match self.record(&c) {

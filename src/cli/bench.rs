@@ -2,15 +2,21 @@
 //! balance (issue 8), `status` prints how far a plan got; the fitting helper's `validate`
 //! (src/cli/validate.rs) joins the same group.
 
-use std::io::BufRead;
+use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::time::Duration;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context as _, Result};
 use clap::{Args, Subcommand};
+use tintlab_balance::ProtocolKind;
+use tintlab_store::PlanStatus;
 
+use crate::bench::port::PortSpec;
 use crate::bench::{self as runner, BalanceSource, RunOptions, Runner};
-use tintlab_bench::{Event, Key};
+use crate::tui::worker::BalanceLink;
+use crate::tui::{Action, Screen};
 
+use super::balance::ProtocolChoice;
 use super::{emit, validate, Context};
 
 #[derive(Debug, Args)]
@@ -21,10 +27,12 @@ pub struct BenchArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum BenchCommand {
-    /// Mix a plan at the bench: one addition at a time, read live from the balance; every
-    /// confirmed weighing is recorded at once (global --db LAB); a rerun resumes where it stopped.
+    /// Mix a plan at the bench on the Bench screen: one addition at a time, read live from the
+    /// balance; every confirmed weighing is recorded at once (global --db LAB); a rerun resumes
+    /// where it stopped.
     Run(RunArgs),
-    /// How far a plan got: done steps, the current step and every recorded weighing.
+    /// How far a plan got: done steps, the current step, every recorded weighing and every
+    /// decision on a re-optimisation proposal.
     Status(StatusArgs),
     #[command(flatten)]
     Fit(validate::BenchCommand),
@@ -35,10 +43,16 @@ pub struct RunArgs {
     /// The plan file (`tintlab plan ... --out PLAN.json`).
     #[arg(value_name = "PLAN.json")]
     pub plan: PathBuf,
-    /// The balance's serial port.
+    /// The balance's serial port (prefer /dev/serial/by-id/... names: they survive a reconnect).
     #[arg(long, value_name = "PATH", conflicts_with = "simulate")]
     pub port: Option<String>,
-    /// Use a simulated balance (headless: tintlab pours on it).
+    /// The balance's protocol on --port; `auto` probes each one at its usual settings.
+    #[arg(long, value_enum, default_value = "auto", requires = "port")]
+    pub protocol: ProtocolChoice,
+    /// How long the balance on --port has to send a first parsable reading, s.
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub wait_s: f64,
+    /// Use a simulated balance (the screen's p key pours on it; headless: tintlab pours).
     #[arg(long)]
     pub simulate: bool,
     /// Who weighs (recorded with every weighing).
@@ -72,11 +86,12 @@ pub fn run(args: BenchArgs, ctx: &Context) -> Result<()> {
             let s = runner::status(&ctx.db, &a.plan)?;
             emit(a.json, &s, || {
                 format!(
-                    "{} of {} steps done; current step: {}; {} weighings recorded",
+                    "{} of {} steps done; current step: {}; {} weighings and {} re-optimisation decisions recorded",
                     s.done_steps,
                     s.total_steps,
                     s.current_step.as_deref().unwrap_or("none (plan complete)"),
-                    s.weighings.len()
+                    s.weighings.len(),
+                    s.decisions.len()
                 )
             })
         }
@@ -85,16 +100,23 @@ pub fn run(args: BenchArgs, ctx: &Context) -> Result<()> {
 }
 
 fn run_bench(a: &RunArgs, ctx: &Context) -> Result<()> {
+    if !(a.wait_s.is_finite() && a.wait_s > 0.0 && a.wait_s <= 600.0) {
+        bail!("--wait-s must be between 0 and 600 s, not {}", a.wait_s);
+    }
     let source = match (&a.port, a.simulate) {
-        (Some(p), _) => BalanceSource::Port(p.clone()),
+        (Some(p), _) => BalanceSource::Port(PortSpec {
+            path: p.clone(),
+            protocol: protocol_kind(a.protocol),
+            wait: Duration::from_secs_f64(a.wait_s),
+        }),
         (None, true) => BalanceSource::Simulate,
         (None, false) => bail!("say where the balance is: --port PATH, or --simulate"),
     };
-    if a.headless && !a.simulate {
-        bail!("--headless pours on the simulated balance: add --simulate");
-    }
-    let mut r = Runner::open(&ctx.db, &a.plan, source, &a.operator)?;
     if a.headless {
+        if !a.simulate {
+            bail!("--headless pours on the simulated balance: add --simulate");
+        }
+        let mut r = Runner::open(&ctx.db, &a.plan, source, &a.operator)?;
         r.run_headless(&RunOptions {
             operator: a.operator.clone(),
             headless: true,
@@ -105,87 +127,64 @@ fn run_bench(a: &RunArgs, ctx: &Context) -> Result<()> {
         eprintln!("{} of {} steps done", v.done_steps, v.total_steps);
         return Ok(());
     }
-    line_mode(&mut r)
+    bench_screen(a, ctx, source)
 }
 
-/// Until the TUI draws the bench: a plain line-mode screen. Keys: t tare, r read, c confirm,
-/// o override, a accept, p GRAMS pour on the simulated balance, q quit.
-fn line_mode(r: &mut Runner) -> Result<()> {
-    let stdin = std::io::stdin();
-    show(r);
-    for line in stdin.lock().lines() {
-        let line = line?;
-        let mut it = line.split_whitespace();
-        match it.next() {
-            Some("q") => break,
-            Some("t") => r.step(Event::Key(Key::Tare))?,
-            Some("c") => {
-                r.read()?;
-                r.step(Event::Key(Key::Confirm))?
-            }
-            Some("o") => {
-                r.read()?;
-                r.step(Event::Key(Key::Override))?
-            }
-            Some("a") | Some("D") => r.step(Event::Key(Key::Decline))?,
-            Some("A") => r.step(Event::Key(Key::AcceptProposal))?,
-            Some("p") => match (
-                r.sim().cloned(),
-                it.next().and_then(|g| g.parse::<f64>().ok()),
-            ) {
-                (Some(h), Some(g)) if g.is_finite() => h.add(g),
-                (None, _) => println!("p pours on the simulated balance only (--simulate)"),
-                _ => println!("write p GRAMS, e.g. p 10.0"),
-            },
-            _ => {}
-        }
-        r.read()?;
-        show(r);
-        if r.machine.is_done() {
-            println!("plan complete");
-            break;
-        }
+fn protocol_kind(p: ProtocolChoice) -> Option<ProtocolKind> {
+    match p {
+        ProtocolChoice::Auto => None,
+        ProtocolChoice::MtSics => Some(ProtocolKind::MtSics),
+        ProtocolChoice::Sbi => Some(ProtocolKind::Sbi),
+        ProtocolChoice::Ohaus => Some(ProtocolKind::Ohaus),
+        ProtocolChoice::And => Some(ProtocolKind::And),
     }
-    Ok(())
 }
 
-fn show(r: &Runner) {
-    let v = r.view();
-    println!(
-        "[{}/{} steps] {} {} | target {} (+- {:.3} g) | live {} {} {}",
-        v.done_steps,
-        v.total_steps,
-        v.step_id.as_deref().unwrap_or("-"),
-        v.container_label.as_deref().unwrap_or(""),
-        v.target_g
-            .map(|t| format!("{t:.3} g"))
-            .unwrap_or("-".into()),
-        v.tolerance_g,
-        v.live_g.map(|g| format!("{g:.3} g")).unwrap_or("-".into()),
-        if v.live_stable { "stable" } else { "moving" },
-        v.band
-            .map(|b| format!("{b:?}").to_lowercase())
-            .unwrap_or_default()
-    );
-    println!("  {}", v.instruction);
-    if let Some(c) = &v.last_confirmed {
-        println!(
-            "  last confirmed: {} {} {:.3} g",
-            c.step_id, c.from, c.actual_g
-        );
+/// The TUI on the lab, started on the Bench screen with the plan active and the balance
+/// attached; every weighing records the operator. Errors (no lab, plan not fitting the lab, no
+/// port, busy port, not a balance, no terminal) come before the screen opens.
+fn bench_screen(a: &RunArgs, ctx: &Context, source: BalanceSource) -> Result<()> {
+    let runner::Prepared {
+        mut store,
+        plan_id,
+        machine,
+    } = runner::prepare(&ctx.db, &a.plan)?;
+    let name = runner::plan_name(&a.plan);
+    if machine.is_done() {
+        let v = machine.view();
+        return super::print_stdout(&format!(
+            "plan {name} is complete ({} of {} steps done); `tintlab bench status {}` lists its weighings",
+            v.done_steps,
+            v.total_steps,
+            a.plan.display()
+        ));
     }
-    if let Some(n) = v.notices.last() {
-        println!("  note: {n}");
+    let status = store.plan(plan_id)?.summary.status;
+    if !matches!(status, PlanStatus::Active) {
+        store.set_plan_status(plan_id, PlanStatus::Active)?;
     }
-    match &v.proposal {
-        tintlab_bench::ProposalState::Ready { proposal } => {
-            println!("  {}", crate::bench::describe(proposal));
-            println!("  A accepts the re-optimised amounts, D declines (best rescaling)");
-        }
-        tintlab_bench::ProposalState::Unavailable { reason } => {
-            println!("  no re-optimisation: {reason}; D declines (best rescaling)")
-        }
-        _ => {}
+    drop(store);
+    let link = match source {
+        BalanceSource::Port(spec) => BalanceLink::port(&spec)?,
+        BalanceSource::Simulate => BalanceLink::simulated()?,
+    };
+    if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
+        bail!("`tintlab bench run` opens the bench screen and needs a terminal; for a scripted run without one use --headless --simulate [--script KEYS]");
     }
-    println!("  keys: t tare, c confirm, o override, A/D accept/decline a re-optimisation, p GRAMS (simulated), q quit");
+    let mut session = crate::tui::open_session(&ctx.db)?;
+    session.attach_balance(link);
+    session.app.operator = a.operator.clone();
+    session.app.plan_selected = session
+        .app
+        .lab
+        .plans
+        .iter()
+        .position(|p| p.summary.id == plan_id)
+        .context("the plan vanished from the lab database after it was stored")?;
+    session.dispatch(Action::Goto(Screen::Bench));
+    session.app.message = Some(format!(
+        "bench: plan #{plan_id} {name}, operator {}; ? shows the keys, q quits (a rerun resumes here)",
+        a.operator
+    ));
+    crate::tui::run(session)
 }

@@ -128,6 +128,13 @@ fn human_measurement(m: &Measurement) -> String {
             s += &format!("  {k}: {v}\n");
         }
     }
+    s += &match pv.fibre_diameter_mm {
+        Some(d) if d > 0.0 => format!("  profile source: fibre of {d} mm diameter\n"),
+        Some(_) => "  profile source: pencil beam (0 mm)\n".to_string(),
+        None => {
+            "  profile source: not recorded (fits assume the device's 1 mm fibre)\n".to_string()
+        }
+    };
     if !pv.source_files.is_empty() {
         s += &format!(
             "  {} source file(s) with SHA-256 hashes (see --json)\n",
@@ -159,6 +166,65 @@ fn parse_fit_range(s: &str) -> Result<(Band, [f64; 2])> {
         bail!("--fit-range {s}: need r0 < r1 (mm)");
     }
     Ok((band, [r0, r1]))
+}
+
+/// The forward-model options for fitting `m`: `--fibre-mm` when given, else the fibre the
+/// measurement records (`provenance.fibre_diameter_mm`, written by the capture import), else the
+/// device's 1 mm. Returns the options and the diameter used (0 = pencil beam).
+pub(crate) fn model_args_for(
+    a: &super::pigments::ModelArgs,
+    m: &Measurement,
+) -> (super::pigments::ModelArgs, f64) {
+    let d = a
+        .fibre_mm
+        .or(m.provenance.fibre_diameter_mm)
+        .unwrap_or(tintlab_fit::source::DEFAULT_FIBRE_DIAMETER_MM);
+    (
+        super::pigments::ModelArgs {
+            fibre_mm: Some(d),
+            ..a.clone()
+        },
+        d,
+    )
+}
+
+/// [`model_args_for`] for a set of measurements fitted with one model (a database): the fibre
+/// they all record, refused when they record different ones (the forward model has one source).
+pub(crate) fn model_args_for_all<'a>(
+    a: &super::pigments::ModelArgs,
+    measurements: impl IntoIterator<Item = &'a Measurement>,
+) -> Result<(super::pigments::ModelArgs, f64)> {
+    let mut recorded: Vec<f64> = Vec::new();
+    if a.fibre_mm.is_none() {
+        for m in measurements {
+            if let Some(d) = m.provenance.fibre_diameter_mm {
+                if !recorded.contains(&d) {
+                    recorded.push(d);
+                }
+            }
+        }
+    }
+    if recorded.len() > 1 {
+        bail!(
+            "the measurements record different profile fibres ({} mm); pass --fibre-mm to fit them with one",
+            recorded
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(" mm, ")
+        );
+    }
+    let d = a
+        .fibre_mm
+        .or(recorded.first().copied())
+        .unwrap_or(tintlab_fit::source::DEFAULT_FIBRE_DIAMETER_MM);
+    Ok((
+        super::pigments::ModelArgs {
+            fibre_mm: Some(d),
+            ..a.clone()
+        },
+        d,
+    ))
 }
 
 pub(crate) fn parse_thickness(s: &str) -> Result<Option<f64>> {

@@ -21,6 +21,7 @@ mod plan;
 mod qd;
 mod recipe;
 mod recipe_correct;
+mod replica;
 pub(crate) mod sheet;
 mod simulate;
 mod stock;
@@ -72,6 +73,9 @@ pub enum Command {
     Pigments(pigments::PigmentsArgs),
     /// The recipe (mass fractions) that reproduces a measured target (eq. 14; local: eq. 15-17).
     Recipe(recipe::RecipeArgs),
+    /// Replicas of stored targets: `add` records a cured sample as one (for `recipe correct`),
+    /// `list` shows them with their as-made composition.
+    Replica(replica::ReplicaArgs),
     /// At the bench: `run` mixes a plan at the balance, `status` shows its progress; `validate`
     /// runs the recipe validation benchmark of the paper's section 10.1.
     Bench(bench::BenchArgs),
@@ -136,6 +140,7 @@ fn run(cli: Cli, ctx: &Context) -> Result<()> {
         Some(Command::Qd(args)) => qd::run(&args, ctx),
         Some(Command::Pigments(args)) => pigments::run(&args, ctx),
         Some(Command::Recipe(args)) => recipe::run(&args, ctx),
+        Some(Command::Replica(args)) => replica::run(&args, ctx),
         Some(Command::Bench(args)) => bench::run(args, ctx),
         Some(Command::Demo(args)) => tui::run_demo(&args, ctx),
         Some(Command::Measure(args)) => measure::run(&args, ctx),

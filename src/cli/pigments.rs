@@ -83,25 +83,17 @@ impl Default for ProfileModelArg {
 }
 
 /// The forward-model options of every command that predicts or fits appearance.
-#[derive(Debug, Clone, Args)]
+#[derive(Debug, Clone, Default, Args)]
 pub struct ModelArgs {
     /// Profile shape of the forward model: qd (quantized diffusion) or mc (Monte Carlo table).
     /// Both take the reflectance from the Monte Carlo table. Recorded as "profile_model".
     #[arg(long, value_enum, default_value_t = ProfileModelArg::default())]
     pub profile_model: ProfileModelArg,
-    /// Diameter of the device's profile fibre, mm; 0 for a pencil beam at its centre (captures
-    /// from `tintlab simulate capture`, whose simulator does not model the disk).
-    #[arg(long, value_name = "MM", default_value_t = DEFAULT_FIBRE_DIAMETER_MM)]
-    pub fibre_mm: f64,
-}
-
-impl Default for ModelArgs {
-    fn default() -> Self {
-        ModelArgs {
-            profile_model: ProfileModelArg::default(),
-            fibre_mm: DEFAULT_FIBRE_DIAMETER_MM,
-        }
-    }
+    /// Diameter of the device's profile fibre, mm; 0 for a pencil beam at its centre. Default:
+    /// 1 mm (the device's); `measure fit` and `pigments fit` take the one the measurements
+    /// record instead.
+    #[arg(long, value_name = "MM")]
+    pub fibre_mm: Option<f64>,
 }
 
 /// The forward model the fitting commands use by default.
@@ -111,13 +103,14 @@ pub fn model() -> Result<Box<dyn ForwardModel>> {
 
 /// The forward model chosen by `--profile-model` and `--fibre-mm`.
 pub fn model_from(a: &ModelArgs) -> Result<Box<dyn ForwardModel>> {
-    if !(a.fibre_mm.is_finite() && a.fibre_mm >= 0.0) {
+    let fibre_mm = a.fibre_mm.unwrap_or(DEFAULT_FIBRE_DIAMETER_MM);
+    if !(fibre_mm.is_finite() && fibre_mm >= 0.0) {
         anyhow::bail!(
             "--fibre-mm {}: give the fibre diameter in mm (the device's is {DEFAULT_FIBRE_DIAMETER_MM}), or 0 for a pencil beam",
-            a.fibre_mm
+            fibre_mm
         );
     }
-    let fibre = (a.fibre_mm > 0.0).then_some(a.fibre_mm);
+    let fibre = (fibre_mm > 0.0).then_some(fibre_mm);
     let data = crate::paths::shipped_data_dir();
     tintlab_fit::forward::model_for(a.profile_model.into(), fibre, &data).with_context(|| {
         format!(
@@ -136,7 +129,9 @@ fn fit(a: &FitArgs) -> Result<()> {
         );
     }
     let db = Database::read(&a.database)?;
-    let model = model_from(&a.model)?;
+    let (model_args, _) =
+        super::measure::model_args_for_all(&a.model, db.samples.iter().map(|s| &s.measurement))?;
+    let model = model_from(&model_args)?;
     let opts = PigmentFitOptions {
         joint_refinement: !a.no_joint,
         max_total_fraction: a.max_total,
@@ -337,7 +332,8 @@ pub struct MeasureFitArgs {
 /// guess loop, then Levenberg-Marquardt on eq. 7.
 pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
     let m = tintlab_measure::Measurement::read(&a.measurement)?;
-    let model = model_from(&a.model)?;
+    let (model_args, fibre_diameter_mm) = super::measure::model_args_for(&a.model, &m);
+    let model = model_from(&model_args)?;
     let start = std::time::Instant::now();
     let fits = tintlab_fit::sample_fit::fit_measurement(model.as_ref(), &m)
         .with_context(|| format!("fitting {}", a.measurement.display()))?;
@@ -360,6 +356,7 @@ pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
         thickness_mm: Option<f64>,
         profile_model: ProfileModel,
         model: String,
+        fibre_diameter_mm: f64,
         bands: std::collections::BTreeMap<tintlab_model::Band, BandOut>,
         seconds: f64,
     }
@@ -368,6 +365,7 @@ pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
         thickness_mm: m.thickness_mm,
         profile_model: model.profile_model(),
         model: model.name(),
+        fibre_diameter_mm,
         bands: fits
             .iter()
             .map(|(b, f)| {

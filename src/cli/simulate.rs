@@ -85,6 +85,11 @@ pub struct CaptureArgs {
     /// Monte Carlo photon packets per band for the profile (the device reflectance uses half).
     #[arg(long, default_value_t = 400_000)]
     pub photons: u64,
+    /// Diameter of the device's profile fibre in contact with the sample, mm (the Monte Carlo's
+    /// photons enter through that disk); 0 for an ideal pencil beam at its centre. Recorded in
+    /// capture.toml as geometry.fibre_diameter_mm.
+    #[arg(long = "fibre-mm", value_name = "MM", default_value_t = tintlab_measure::manifest::DEVICE_FIBRE_DIAMETER_MM)]
+    pub fibre_mm: f64,
     /// Sample name (default: from the recipe or "simulated sample").
     #[arg(long)]
     pub name: Option<String>,
@@ -126,6 +131,7 @@ struct CaptureOut {
     truth: String,
     name: String,
     thickness_mm: Option<f64>,
+    fibre_diameter_mm: f64,
     bands: BTreeMap<Band, BandOut>,
 }
 
@@ -145,6 +151,14 @@ fn capture(a: &CaptureArgs) -> Result<()> {
     }
     if a.photons == 0 {
         bail!("--photons 0: simulate at least one photon packet");
+    }
+    let max_fibre = tintlab_measure::manifest::MAX_FIBRE_DIAMETER_MM;
+    if !(a.fibre_mm.is_finite() && (0.0..=max_fibre).contains(&a.fibre_mm)) {
+        bail!(
+            "--fibre-mm {}: give the fibre diameter in mm (the device's is {}), 0 for a pencil beam, at most {max_fibre}",
+            a.fibre_mm,
+            tintlab_measure::manifest::DEVICE_FIBRE_DIAMETER_MM
+        );
     }
     let thickness_arg = a
         .thickness
@@ -197,9 +211,12 @@ fn capture(a: &CaptureArgs) -> Result<()> {
         dr_mm: 0.05,
         r_max_mm: diag + 1.0,
         seed: a.seed,
+        fibre_diameter_mm: a.fibre_mm,
     };
     let sample = sample_from_monte_carlo(&name, &params, thickness, a.eta, &mc)?;
-    let mut opts = SimOptions::new(DeviceSim::new(w, h, a.mm_per_px)?);
+    let mut device = DeviceSim::new(w, h, a.mm_per_px)?;
+    device.fibre_diameter_mm = a.fibre_mm;
+    let mut opts = SimOptions::new(device);
     opts.camera.noise_scale = a.noise;
     opts.led_drift = a.drift;
     opts.seed = a.seed;
@@ -216,6 +233,7 @@ fn capture(a: &CaptureArgs) -> Result<()> {
         truth: a.out.join("truth.json").display().to_string(),
         name: name.clone(),
         thickness_mm: thickness,
+        fibre_diameter_mm: a.fibre_mm,
         bands: BANDS
             .iter()
             .map(|b| {
@@ -249,7 +267,15 @@ fn capture(a: &CaptureArgs) -> Result<()> {
                 (o.led_drift - 1.0) * 100.0
             );
         }
-        s += "  profile source: pencil beam at the fibre centre (the 1 mm fibre disk is not convolved)\n";
+        s += &if a.fibre_mm > 0.0 {
+            format!(
+                "  profile source: the {} mm fibre disk in contact (Monte Carlo disk source), recorded in capture.toml for the fit\n",
+                a.fibre_mm
+            )
+        } else {
+            "  profile source: an ideal pencil beam (--fibre-mm 0), recorded in capture.toml for the fit\n"
+                .to_string()
+        };
         s += &format!("import it with: tintlab measure import {}", a.out.display());
         s
     })

@@ -6,7 +6,7 @@ use anyhow::{Context as _, Result};
 use clap::{Args, Subcommand};
 use serde_json::json;
 use tintlab_optics::reflectance_table::{
-    self, BuildSpec, Convention, ReflectanceTables, SHIPPED_FILE_NAME,
+    self, BuildSpec, Convention, FineRegion, ReflectanceTables, SHIPPED_FILE_NAME,
 };
 
 use super::mc::parse_thickness;
@@ -20,7 +20,8 @@ pub struct TableArgs {
 
 #[derive(Debug, Subcommand)]
 pub enum TableCommand {
-    /// Rebuild both tables (device_45_0 and normal_diffuse_sce) by Monte Carlo (minutes, all cores).
+    /// Rebuild both tables (device_45_0 and normal_diffuse_sce) by Monte Carlo (minutes, all cores),
+    /// or one of them (--convention, keeping the other and the profiles from --base).
     Build(BuildArgs),
     /// Re-simulate random table entries and report the largest deviation in standard errors.
     Check(CheckArgs),
@@ -63,6 +64,29 @@ pub struct BuildArgs {
     /// Build the reflectance totals only, without the radial profiles.
     #[arg(long = "no-profiles")]
     pub no_profiles: bool,
+    /// Rebuild only this convention (device_45_0 or normal_diffuse_sce) and keep the other one
+    /// and the radial profiles from --base.
+    #[arg(long, value_parser = parse_convention, requires = "base")]
+    pub convention: Option<Convention>,
+    /// The table file a --convention rebuild keeps the rest from (same grid).
+    #[arg(long, value_name = "FILE", requires = "convention")]
+    pub base: Option<PathBuf>,
+    /// Lower relative standard error inside the region given by --fine-albedo-min/-max and
+    /// --fine-tau-min/-max (e.g. 0.0005 where fits need the table most).
+    #[arg(long = "fine-se")]
+    pub fine_se: Option<f64>,
+    /// Smallest albedo node of the fine region.
+    #[arg(long = "fine-albedo-min", default_value_t = 0.0, requires = "fine_se")]
+    pub fine_albedo_min: f64,
+    /// Largest albedo node of the fine region.
+    #[arg(long = "fine-albedo-max", default_value_t = 1.0, requires = "fine_se")]
+    pub fine_albedo_max: f64,
+    /// Smallest optical-thickness node of the fine region.
+    #[arg(long = "fine-tau-min", default_value_t = 0.0, requires = "fine_se")]
+    pub fine_tau_min: f64,
+    /// Largest optical-thickness node of the fine region (`inf` includes the semi-infinite one).
+    #[arg(long = "fine-tau-max", default_value_t = f64::INFINITY, value_parser = parse_thickness, requires = "fine_se")]
+    pub fine_tau_max: f64,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -209,6 +233,13 @@ fn build(a: &BuildArgs) -> Result<()> {
         } else {
             BuildSpec::default().profile_radii
         },
+        fine: a.fine_se.map(|se| FineRegion {
+            albedo_min: a.fine_albedo_min,
+            albedo_max: a.fine_albedo_max,
+            tau_min: a.fine_tau_min,
+            tau_max: a.fine_tau_max,
+            target_relative_se: se,
+        }),
         ..BuildSpec::default()
     };
     let out_dir = a
@@ -219,10 +250,22 @@ fn build(a: &BuildArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", out_dir.display()))?;
     let out = out_dir.join(SHIPPED_FILE_NAME);
     let grid = spec.grid()?;
-    let bar = progress_bar(2 * grid.n_albedo * grid.n_tau, "simulating table cells");
+    let conventions = if a.convention.is_some() { 1 } else { 2 };
+    let bar = progress_bar(
+        conventions * grid.n_albedo * grid.n_tau,
+        "simulating table cells",
+    );
     let created = Some(chrono::Utc::now().to_rfc3339());
-    let tables =
-        reflectance_table::build(&spec, created, &|done, _| bar.set_position(done as u64))?;
+    let tables = match (a.convention, &a.base) {
+        (Some(c), Some(base_path)) => {
+            let base = ReflectanceTables::load(base_path)
+                .with_context(|| format!("the base table file {}", base_path.display()))?;
+            reflectance_table::rebuild_convention(&base, c, &spec, created, &|done, _| {
+                bar.set_position(done as u64)
+            })?
+        }
+        _ => reflectance_table::build(&spec, created, &|done, _| bar.set_position(done as u64))?,
+    };
     bar.finish_and_clear();
     write_atomically(&out, &tables.to_json())?;
     tracing::info!(file = %out.display(), seconds = tables.build.seconds, "table build done");
@@ -231,6 +274,8 @@ fn build(a: &BuildArgs) -> Result<()> {
         a.json,
         &json!({ "file": out.display().to_string(), "seconds": tables.build.seconds, "bytes": bytes,
                  "albedo_nodes": grid.n_albedo, "tau_nodes": grid.n_tau,
+                 "rebuilt_convention": a.convention.map(|c| c.as_str()),
+                 "fine": spec.fine,
                  "profile_radii": spec.profile_radii.map(|r| r.n_radii).unwrap_or(0) }),
         || {
             format!(

@@ -14,8 +14,8 @@ use tintlab_fit::local::LocalContext;
 use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
 use tintlab_fit::synth::MeasureSpec;
 use tintlab_fit::validation::{
-    dark_thin_targets, measure_targets, run_measured, side_by_side, standard_targets, summarise,
-    table,
+    dark_thin_targets, measure_targets_split, run_measured, side_by_side, standard_targets,
+    summarise, table,
 };
 use tintlab_model::PigmentSet;
 
@@ -47,6 +47,15 @@ pub struct ValidateArgs {
     /// Monte Carlo photons per band and run for the targets and the comparison.
     #[arg(long, default_value_t = 50_000)]
     pub photons: u64,
+    /// Photons of the targets' measured reflectance per band (default: --photons). Its noise
+    /// enters the recipe in full, so a 0.05 % SE needs millions; the comparison runs share
+    /// seeds and stay at --photons.
+    #[arg(long = "reflectance-photons")]
+    pub reflectance_photons: Option<u64>,
+    /// Measure the targets without device noise (only Monte Carlo noise, as the paper's
+    /// path-traced targets).
+    #[arg(long = "no-device-noise")]
+    pub no_device_noise: bool,
     /// Only the first N targets.
     #[arg(long)]
     pub targets: Option<usize>,
@@ -98,13 +107,17 @@ fn validate(a: &ValidateArgs) -> Result<()> {
     if a.dark_thin {
         targets.extend(dark_thin_targets());
     }
-    let spec = MeasureSpec {
-        reflectance_photons: a.photons,
+    let mut spec = MeasureSpec {
+        reflectance_photons: a.reflectance_photons.unwrap_or(a.photons),
         profile_photons: a.photons,
         ..MeasureSpec::default()
     };
+    if a.no_device_noise {
+        spec.reflectance_noise_rel = 0.0;
+        spec.profile_noise_rel = 0.0;
+    }
     // The targets are measured once and shared by the models (same seeds, same noise).
-    let measured = measure_targets(&truth, &targets, &spec)?;
+    let measured = measure_targets_split(&truth, &targets, &spec, a.photons)?;
     let mut rows = Vec::new();
     let mut names = Vec::new();
     let mut set_names = Vec::new();

@@ -177,7 +177,7 @@ impl App {
 
     pub fn next_addition(&self) -> Option<NextAddition> {
         let p = self.bench_plan()?;
-        bench::next_addition(p.plan.as_ref()?, &p.progress)
+        bench::next_addition(p.plan.as_ref()?, &p.progress, &p.decisions)
     }
 
     fn list_len(&self) -> usize {

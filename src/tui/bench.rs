@@ -4,14 +4,16 @@
 //! confirmed weighing in one transaction (the runner's [`crate::bench::new_weighing`] and
 //! [`crate::bench::commit_weighing`]), and re-optimise a stuck step on a worker thread. The
 //! machine is rebuilt from the recorded weighings whenever the database and it disagree (a new
-//! plan picked, another writer), so a restart resumes at the same addition.
+//! plan picked, another writer), so a restart resumes at the same addition. A decision on a
+//! re-optimisation proposal is recorded as its own row the moment its key is pressed.
 
 use std::time::Duration;
 
 use tintlab_bench::{Effect as MachineEffect, Event, Key, Machine, Phase, Proposal, ProposalState};
 use tintlab_dilution::{Input, Plan, SourceKind, Step, StepKind};
 use tintlab_store::{
-    Container, ContainerKind, ContainerState, Lot, MaterialKind, NewWeighing, PlanProgress, Source,
+    BenchDecision, Container, ContainerKind, ContainerState, Lot, MaterialKind, NewDecision,
+    NewWeighing, PlanProgress, Source,
 };
 
 use super::action::{Action, Screen};
@@ -42,6 +44,8 @@ pub enum BenchEffect {
     },
     /// Re-optimise off the UI thread, then dispatch [`Action::BenchProposal`].
     Reoptimise(Box<tintlab_bench::ReoptimiseRequest>),
+    /// Record the decision just taken on a proposal, at once.
+    Decide(Box<NewDecision>),
 }
 
 /// The running re-optimisation.
@@ -64,9 +68,13 @@ pub struct NextAddition {
     pub completes_step: bool,
 }
 
-/// The next addition as the machine resumed from the recorded weighings sees it.
-pub fn next_addition(plan: &Plan, progress: &PlanProgress) -> Option<NextAddition> {
-    let m = Machine::resume_recorded(plan.clone(), &crate::bench::recorded(progress)).ok()?;
+/// The next addition as the machine resumed from the recorded weighings and decisions sees it.
+pub fn next_addition(
+    plan: &Plan,
+    progress: &PlanProgress,
+    decisions: &[BenchDecision],
+) -> Option<NextAddition> {
+    let m = crate::bench::resume(plan.clone(), progress, decisions).ok()?;
     let (si, ii) = m.position()?;
     let step = &plan.steps[si];
     Some(NextAddition {
@@ -96,7 +104,7 @@ pub fn sync(app: &mut App) {
         return;
     };
     let id = entry.summary.id;
-    let recorded = crate::bench::recorded(&entry.progress);
+    let (recorded, trailing) = crate::bench::replay(&entry.progress, &entry.decisions);
     let (plan, plan_error) = (entry.plan.clone(), entry.plan_error.clone());
     let in_sync = app.bench.plan_id == Some(id)
         && app
@@ -114,7 +122,7 @@ pub fn sync(app: &mut App) {
             Some(plan_error.unwrap_or_else(|| "the stored plan cannot be read".into()));
         return;
     };
-    match Machine::resume_recorded(plan, &recorded) {
+    match Machine::resume_decided(plan, &recorded, trailing.as_ref()) {
         Ok(m) => {
             app.bench.machine = Some(m);
             app.bench.error = None;
@@ -128,7 +136,7 @@ pub fn sync(app: &mut App) {
 
 fn require_balance(app: &App) -> Result<(), String> {
     if app.balance.name.is_none() {
-        return Err("no balance connected (tintlab demo wires a simulated one)".into());
+        return Err("no balance connected: start the bench with `tintlab bench run PLAN --port PATH` (or --simulate)".into());
     }
     if let Some(f) = &app.balance.fault {
         return Err(format!("the balance reports a fault: {f}"));
@@ -161,6 +169,23 @@ fn carry(app: &mut App, effect: MachineEffect) -> Vec<Effect> {
                 req.step_id
             ));
             vec![Effect::Bench(BenchEffect::Reoptimise(req))]
+        }
+        MachineEffect::Decided(t) => {
+            let Some(plan_id) = app.bench.plan_id else {
+                return vec![];
+            };
+            match crate::bench::new_decision(plan_id, &t, &app.operator) {
+                Ok(d) => vec![
+                    Effect::Bench(BenchEffect::Decide(Box::new(d))),
+                    Effect::Reload,
+                ],
+                Err(e) => {
+                    app.message = Some(format!(
+                        "the decision was NOT recorded as its own row ({e:#}); the step's next weighing keeps it in its note"
+                    ));
+                    vec![]
+                }
+            }
         }
         MachineEffect::Record(c) => {
             let (Some(m), Some(plan_id)) = (app.bench.machine.as_ref(), app.bench.plan_id) else {
@@ -326,6 +351,22 @@ pub fn run_effect(s: &mut Session, effect: BenchEffect) -> anyhow::Result<()> {
             }
             s.dispatch(Action::BenchRecorded(result));
         }
+        BenchEffect::Decide(d) => match s.store.record_decision(&d) {
+            Ok(id) => {
+                tracing::info!(decision = id, step = %d.step_id, "bench decision recorded");
+                s.app.message = Some(format!(
+                    "{}: re-optimisation {} and recorded",
+                    d.step_id,
+                    d.decision.as_str()
+                ));
+            }
+            Err(e) => {
+                tracing::warn!("bench decision not recorded: {e}");
+                s.app.message = Some(format!(
+                    "the decision was NOT recorded as its own row ({e}); the step's next weighing keeps it in its note"
+                ));
+            }
+        },
         BenchEffect::Reoptimise(req) => {
             let lab = crate::bench::reopt::LabRecords {
                 pigment_sets: s.app.lab.pigment_sets.clone(),

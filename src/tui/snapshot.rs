@@ -21,6 +21,8 @@ pub struct PlanEntry {
     pub plan: Option<Plan>,
     pub plan_error: Option<String>,
     pub progress: PlanProgress,
+    /// The bench's decisions on re-optimisation proposals (replayed on resume).
+    pub decisions: Vec<tintlab_store::BenchDecision>,
 }
 
 impl PlanEntry {
@@ -70,11 +72,13 @@ impl LabSnapshot {
                 Err(e) => (None, Some(format!("the stored plan cannot be read: {e}"))),
             };
             let progress = store.plan_progress(summary.id)?;
+            let decisions = store.decisions(summary.id)?;
             plans.push(PlanEntry {
                 summary,
                 plan,
                 plan_error,
                 progress,
+                decisions,
             });
         }
         let mut snapshot = LabSnapshot {

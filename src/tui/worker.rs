@@ -29,6 +29,8 @@ pub struct BalanceLink {
     pub events: Receiver<Action>,
     thread: Option<JoinHandle<()>>,
     _sim: Option<SimulatedBalance>,
+    /// A real port's lock, held while the link owns it.
+    _lock: Option<crate::bench::port::PortLock>,
 }
 
 impl BalanceLink {
@@ -49,6 +51,22 @@ impl BalanceLink {
         let mut link = Self::spawn(name, balance, Some(handle))?;
         link._sim = Some(sim);
         link.simulated = true;
+        Ok(link)
+    }
+
+    /// A real balance on a serial port, opened by the bench runner's driver
+    /// ([`crate::bench::port::connect`]: exists, not busy, protocol given or detected, answers).
+    pub fn port(spec: &crate::bench::port::PortSpec) -> Result<BalanceLink> {
+        let (balance, lock) = crate::bench::port::connect(spec)?;
+        let brand = match balance.protocol() {
+            ProtocolKind::MtSics => "MT-SICS",
+            ProtocolKind::Sbi => "Sartorius SBI",
+            ProtocolKind::Ohaus => "Ohaus",
+            ProtocolKind::And => "A&D",
+        };
+        let name = format!("{brand} balance on {}", spec.path);
+        let mut link = Self::spawn(name, balance, None)?;
+        link._lock = Some(lock);
         Ok(link)
     }
 
@@ -82,6 +100,11 @@ impl BalanceLink {
                         stable: r.stable,
                         raw: r.raw,
                     }),
+                    // A garbled line is skipped (the next poll reads again), as the headless runner does.
+                    Err(e) if e.is_transient() => {
+                        std::thread::sleep(Duration::from_millis(120));
+                        continue;
+                    }
                     Err(e) => Action::BalanceFault(e.to_string()),
                 };
                 if etx.send(event).is_err() {
@@ -96,6 +119,7 @@ impl BalanceLink {
             events: erx,
             thread: Some(thread),
             _sim: None,
+            _lock: None,
         })
     }
 }

@@ -6,7 +6,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use tintlab_measure::capture::{import_capture_path, ImportOptions};
 use tintlab_measure::simulate::{render_capture, DeviceSim, OutputFormat, SimOptions};
@@ -90,6 +90,7 @@ pub fn measure(
         dr_mm: 0.05,
         r_max_mm: 16.0,
         seed,
+        fibre_diameter_mm: 1.0,
     };
     let sample =
         sample_from_monte_carlo(name, &params, Some(thickness_mm), truth.eta, &mc).unwrap();
@@ -147,7 +148,8 @@ pub fn new_lab(path: &Path, set: &PigmentSet) -> Store {
 /// Make a replica of `part_g` grams by weighings: each pigment straight from its lot at the
 /// recipe's fraction times `pour_factor[pigment]` (1 = as planned; 1.3 = a 30 % over-pour),
 /// the base to make up the part, into final mix `F-<label>`, then poured into the cured sample
-/// `<label>`, recorded as the replica of `target`.
+/// `<label>`, recorded as the replica of `target` with `tintlab replica add` (as a technician
+/// records it).
 #[allow(clippy::too_many_arguments)]
 pub fn make_replica(
     s: &mut Store,
@@ -159,6 +161,26 @@ pub fn make_replica(
     set_name: &str,
     thickness_mm: f64,
 ) -> Replica {
+    weigh_replica(s, label, recipe, pour_factor);
+    register_replica(
+        s,
+        label,
+        target,
+        recipe_name,
+        recipe,
+        set_name,
+        thickness_mm,
+    )
+}
+
+/// The weighings of [`make_replica`]: pigments, base to 100 g into `F-<label>`, 90 g of it
+/// poured into the cured sample `<label>`.
+pub fn weigh_replica(
+    s: &mut Store,
+    label: &str,
+    recipe: &BTreeMap<String, f64>,
+    pour_factor: &BTreeMap<String, f64>,
+) {
     let part_g = 100.0;
     let mix = format!("F-{label}");
     let mut pigment_g = 0.0;
@@ -198,63 +220,76 @@ pub fn make_replica(
         OPERATOR,
     ))
     .unwrap();
+}
+
+/// Store `recipe` in the lab as `recipe_name` and record the weighed sample `label` as a
+/// replica of `target` through `tintlab replica add`; the replica as the command printed it.
+pub fn register_replica(
+    s: &mut Store,
+    label: &str,
+    target: &str,
+    recipe_name: &str,
+    recipe: &BTreeMap<String, f64>,
+    set_name: &str,
+    thickness_mm: f64,
+) -> Replica {
     let recipe_json =
         serde_json::json!({"name": recipe_name, "thickness_mm": thickness_mm, "fractions": recipe});
     s.save_recipe(&recipe_json).unwrap();
-    s.record_replica(&NewReplica {
-        sample: label.into(),
-        target: target.into(),
-        recipe: recipe_json,
-        recipe_name: Some(recipe_name.into()),
-        plan_id: None,
-        pigment_set: Some(set_name.into()),
-        thickness_mm: Some(thickness_mm),
-    })
-    .unwrap()
+    let thickness = thickness_mm.to_string();
+    let printed = json(
+        s.path(),
+        &[
+            "replica",
+            "add",
+            label,
+            "--target",
+            target,
+            "--recipe",
+            recipe_name,
+            "--pigment-set",
+            set_name,
+            "--thickness",
+            &thickness,
+            "--json",
+        ],
+    );
+    let replica: Replica = serde_json::from_value(printed).unwrap();
+    assert_eq!(replica, s.replica(label).unwrap(), "printed = stored");
+    replica
 }
 
 /// The forward model the tests compare with: QD profiles with the Monte Carlo reflectance table
-/// and a pencil-beam source, like the device simulator (which does not model the fibre disk).
+/// seen through the device's 1 mm fibre, like the device simulator's captures.
 pub fn model() -> Box<dyn tintlab_fit::forward::ForwardModel> {
-    tintlab_fit::forward::model_for(tintlab_fit::forward::ProfileModel::Qd, None, &data_dir())
-        .unwrap()
+    tintlab_fit::forward::model_for(
+        tintlab_fit::forward::ProfileModel::Qd,
+        Some(1.0),
+        &data_dir(),
+    )
+    .unwrap()
 }
 
 /// The CLI options that select the same model as [`model`].
-pub const MODEL_ARGS: [&str; 4] = ["--profile-model", "qd", "--fibre-mm", "0"];
+pub const MODEL_ARGS: [&str; 4] = ["--profile-model", "qd", "--fibre-mm", "1"];
 
+/// `tintlab ARGS --db DB` through the shared runner (`tests/support`, which every binary using
+/// this module declares), with [`MODEL_ARGS`] added to `recipe` commands.
 pub fn tintlab(db: &Path, args: &[&str]) -> Output {
     let mut all: Vec<&str> = args.to_vec();
     if matches!(args.first(), Some(&"recipe")) {
         all.extend(MODEL_ARGS);
     }
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
-        .args(&all)
-        .arg("--db")
-        .arg(db)
-        .env("TINTLAB_LOG_FILE", db.with_extension("log"))
-        .output()
-        .unwrap()
+    crate::support::cli::run_db(db, &all)
 }
 
 pub fn json(db: &Path, args: &[&str]) -> serde_json::Value {
-    let o = tintlab(db, args);
-    assert!(
-        o.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).unwrap()
+    let out = crate::support::cli::succeeded(args, tintlab(db, args));
+    serde_json::from_str(&out).expect("one JSON document on stdout")
 }
 
 pub fn fails(db: &Path, args: &[&str]) -> String {
-    let o = tintlab(db, args);
-    assert!(
-        !o.status.success(),
-        "{args:?} should fail: {}",
-        String::from_utf8_lossy(&o.stdout)
-    );
-    String::from_utf8(o.stderr).unwrap()
+    crate::support::cli::failed(args, tintlab(db, args))
 }
 
 pub fn fractions(v: &serde_json::Value) -> BTreeMap<String, f64> {
@@ -294,4 +329,32 @@ pub fn store_imperfect_database(s: &mut Store, imperfect: &PigmentSet) -> usize 
             .unwrap();
     }
     db.samples.len()
+}
+
+/// "Measure" a mixture with the forward model itself ([`model`]): fast, and with the true
+/// pigments only the composition can make the model miss.
+pub fn model_measure(
+    name: &str,
+    set: &PigmentSet,
+    f: &BTreeMap<String, f64>,
+    d_mm: f64,
+    seed: u64,
+) -> Measurement {
+    let m = model();
+    let slabs = tintlab_fit::synth::slabs_of(&set.mix(f).unwrap(), Some(d_mm), set.eta);
+    tintlab_fit::synth::measure_by_model(
+        name,
+        &slabs,
+        m.as_ref(),
+        &tintlab_fit::synth::MeasureSpec {
+            seed,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// Pigment fractions from `(name, fraction)` pairs.
+pub fn fr(pairs: &[(&str, f64)]) -> BTreeMap<String, f64> {
+    pairs.iter().map(|(k, v)| (k.to_string(), *v)).collect()
 }

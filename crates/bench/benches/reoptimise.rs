@@ -2,25 +2,19 @@
 //! blue): eq. 14 with the poured amounts fixed plus the three CIEDE2000 colours of the preview.
 //! The model, pigment set and colour tables are loaded once, as the runner keeps them.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use tintlab_bench::{propose, Context, Effect, Event, Key, Machine};
 use tintlab_color::{ColorPipeline, Illuminant, Observer};
-use tintlab_dilution::Plan;
 use tintlab_fit::forward::{default_model, workspace_data_dir};
 use tintlab_model::{PigmentSet, Recipe};
 
 fn bench(c: &mut Criterion) {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/table2-300g-plan.json"
-    ))
-    .expect("plan fixture");
-    let plan: Plan = serde_json::from_str(&text).expect("plan");
+    let plan = common::plan();
     let s46 = plan.steps.iter().position(|s| s.id == "s46").unwrap();
-    let before: Vec<(String, f64)> = plan.steps[..s46]
-        .iter()
-        .flat_map(|s| s.inputs.iter().map(move |x| (s.id.clone(), x.grams)))
-        .collect();
+    let before = common::planned_weighings(&plan, s46);
     let mut m = Machine::resume(plan, &before).expect("resume");
     let mut req = None;
     for extra in [0.0, 5.0] {

@@ -30,9 +30,10 @@ pub enum Key {
     AcceptProposal,
 }
 
-/// What the technician chose when a step's ratios could not be restored. It travels with the
-/// next confirmed addition of the step (the runner writes it into that weighing's note), so a
-/// resumed run replays it; until then a restart asks again.
+/// What the technician chose when a step's ratios could not be restored. The runner records it
+/// at once as its own row ([`Effect::Decided`]), and it also travels with the next confirmed
+/// addition of the step (the runner writes it into that weighing's note, which is how databases
+/// from before the decision table carry it), so a resumed run replays it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "decision", rename_all = "snake_case")]
 pub enum Decision {
@@ -150,6 +151,22 @@ pub enum Effect {
     Record(Confirmed),
     /// Re-optimise this step ([`crate::reoptimise::propose`]), then send [`Event::Proposal`].
     Reoptimise(Box<ReoptimiseRequest>),
+    /// A decision on a stuck step was taken: record it now (nothing to send back; the machine
+    /// already goes on with the decided targets).
+    Decided(Box<Taken>),
+}
+
+/// A decision as taken at the bench, with what the technician saw.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Taken {
+    pub step_id: String,
+    /// Why the step's ratios could not be restored.
+    pub reason: String,
+    pub decision: Decision,
+    /// The step's target of every input from now on, g.
+    pub targets_g: Vec<f64>,
+    /// The proposal shown when the key was pressed, if one was ready.
+    pub proposal: Option<Box<Proposal>>,
 }
 
 /// A confirmed addition.
@@ -302,24 +319,20 @@ impl Machine {
     /// deviation was accepted. A stuck step after the last weighing stays stuck (call
     /// [`Machine::request_proposal`]).
     pub fn resume_recorded(plan: Plan, recorded: &[Recorded]) -> Result<Machine, MachineError> {
+        Self::resume_decided(plan, recorded, None)
+    }
+
+    /// As [`Machine::resume_recorded`], and then, when the plan is stuck after the last weighing,
+    /// the decision taken there (`trailing`, recorded when its key was pressed) is replayed too.
+    pub fn resume_decided(
+        plan: Plan,
+        recorded: &[Recorded],
+        trailing: Option<&Decision>,
+    ) -> Result<Machine, MachineError> {
         let mut m = Machine::new(plan)?;
         for (index, r) in recorded.iter().enumerate() {
             if matches!(m.phase, Phase::Reoptimise { .. }) {
-                match &r.decision {
-                    Some(Decision::Reoptimised { targets_g, summary })
-                        if targets_g.len() == m.targets[m.step].len() =>
-                    {
-                        m.decide(
-                            targets_g.clone(),
-                            Decision::Reoptimised {
-                                targets_g: targets_g.clone(),
-                                summary: summary.clone(),
-                            },
-                        );
-                    }
-                    Some(d) => m.decline(Some(d.summary().to_string())),
-                    None => m.decline(None),
-                }
+                m.replay_decision(r.decision.as_ref());
             }
             let expected = m.current_step_id().unwrap_or_default();
             if r.step_id != expected {
@@ -344,8 +357,47 @@ impl Machine {
         }
         if matches!(m.phase, Phase::Reoptimise { .. }) {
             m.proposal = ProposalState::None;
+            if let Some(d) = trailing {
+                m.replay_decision(Some(d));
+            }
         }
         Ok(m)
+    }
+
+    /// Take a recorded decision at a stuck step (none recorded: the deviation was accepted).
+    fn replay_decision(&mut self, d: Option<&Decision>) {
+        match d {
+            Some(Decision::Reoptimised { targets_g, summary })
+                if targets_g.len() == self.targets[self.step].len() =>
+            {
+                self.decide(
+                    targets_g.clone(),
+                    Decision::Reoptimised {
+                        targets_g: targets_g.clone(),
+                        summary: summary.clone(),
+                    },
+                );
+            }
+            Some(d) => self.decline(Some(d.summary().to_string())),
+            None => self.decline(None),
+        }
+    }
+
+    /// The decision just taken at the stuck step `step_id`, for the runner to record.
+    fn taken(&self, step_id: String, reason: String, proposal: ProposalState) -> Effect {
+        let Some(decision) = self.decision.clone() else {
+            return Effect::None;
+        };
+        Effect::Decided(Box::new(Taken {
+            step_id,
+            reason,
+            decision,
+            targets_g: self.targets[self.step].clone(),
+            proposal: match proposal {
+                ProposalState::Ready { proposal } => Some(proposal),
+                _ => None,
+            },
+        }))
     }
 
     /// When stuck without a proposal (just resumed): ask the runner for one.
@@ -531,12 +583,14 @@ impl Machine {
                 self.phase = Phase::Pour;
                 Effect::None
             }
-            (Event::Key(Key::Accept | Key::Decline), Phase::Reoptimise { .. }) => {
+            (Event::Key(Key::Accept | Key::Decline), Phase::Reoptimise { step_id, reason }) => {
+                let shown = self.proposal.clone();
                 self.decline(None);
-                Effect::None
+                self.taken(step_id, reason, shown)
             }
-            (Event::Key(Key::AcceptProposal), Phase::Reoptimise { .. }) => {
-                match self.proposal.clone() {
+            (Event::Key(Key::AcceptProposal), Phase::Reoptimise { step_id, reason }) => {
+                let shown = self.proposal.clone();
+                match shown.clone() {
                     ProposalState::Ready { proposal } => {
                         let d = &proposal.delta_e00_vs_plan;
                         let mut summary = format!(
@@ -557,6 +611,7 @@ impl Machine {
                                 summary,
                             },
                         );
+                        return self.taken(step_id, reason, shown);
                     }
                     other => self.notices.push(match other {
                         ProposalState::Computing => {

@@ -4,41 +4,19 @@
 
 use std::collections::BTreeMap;
 
+mod common;
+
+use common::plan;
 use tintlab_bench::{Band, Effect, Event, Key, Machine, Phase};
 use tintlab_dilution::{accuracy, Plan};
-
-fn plan() -> Plan {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/table2-300g-plan.json"
-    ))
-    .unwrap();
-    serde_json::from_str(&text).unwrap()
-}
 
 /// Tare, pour `grams`, confirm (override when asked); returns the recorded mass.
 fn pour(m: &mut Machine, grams: f64, overriding: bool) -> f64 {
     if let Phase::Reoptimise { .. } = m.phase() {
         panic!("unexpected re-optimise: {:?}", m.view().notices);
     }
-    assert_eq!(m.handle(Event::Key(Key::Tare)), Effect::Tare);
-    m.handle(Event::Reading {
-        grams,
-        stable: true,
-    });
-    let key = if overriding {
-        Key::Override
-    } else {
-        Key::Confirm
-    };
-    match m.handle(Event::Key(key)) {
-        Effect::Record(c) => {
-            assert_eq!(c.actual_g, grams);
-            m.handle(Event::Committed);
-            grams
-        }
-        other => panic!("no record at {grams} g: {other:?} {:?}", m.view().notices),
-    }
+    common::pour(m, grams, overriding);
+    grams
 }
 
 /// Run to the end pouring each target plus `offset(step_id, input)`.

@@ -4,24 +4,18 @@
 //! confirmed masses), the decision survives the weighing note and a resume, and declining goes
 //! on with the best rescaling.
 
+mod common;
+
+use common::{plan, pour};
 use tintlab_bench::reoptimise::{part_fractions, poured_mix, Role};
 use tintlab_bench::{
     propose, Context, Decision, Effect, Event, Key, Machine, Phase, Proposal, ProposalState,
     Recorded, ReoptimiseError, ReoptimiseRequest,
 };
 use tintlab_color::{ColorPipeline, Illuminant, Observer};
-use tintlab_dilution::{accuracy, Plan};
+use tintlab_dilution::accuracy;
 use tintlab_fit::forward::{default_model, workspace_data_dir, ForwardModel};
 use tintlab_model::{PigmentSet, Recipe};
-
-fn plan() -> Plan {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/table2-300g-plan.json"
-    ))
-    .unwrap();
-    serde_json::from_str(&text).unwrap()
-}
 
 struct Lab {
     model: Box<dyn ForwardModel>,
@@ -57,24 +51,6 @@ fn run_proposal(lab: &Lab, req: &ReoptimiseRequest) -> Result<Proposal, Reoptimi
             target: None,
         },
     )
-}
-
-/// Tare, pour, confirm (override when asked); returns the effect of the commit.
-fn pour(m: &mut Machine, grams: f64, overriding: bool) -> Effect {
-    assert_eq!(m.handle(Event::Key(Key::Tare)), Effect::Tare);
-    m.handle(Event::Reading {
-        grams,
-        stable: true,
-    });
-    let key = if overriding {
-        Key::Override
-    } else {
-        Key::Confirm
-    };
-    match m.handle(Event::Key(key)) {
-        Effect::Record(_) => m.handle(Event::Committed),
-        other => panic!("no record at {grams} g: {other:?} {:?}", m.view().notices),
-    }
 }
 
 /// The plan made exactly up to s46, then blue as planned and green 5 g over: stuck.
@@ -160,9 +136,26 @@ fn a_stuck_final_mix_is_reoptimised_with_the_poured_amounts_fixed() {
     m.handle(Event::Proposal(Ok(Box::new(p.clone()))));
     assert!(matches!(m.proposal(), ProposalState::Ready { .. }));
     assert_eq!(m.view().proposal, m.proposal().clone());
-    m.handle(Event::Key(Key::AcceptProposal));
+    let taken = match m.handle(Event::Key(Key::AcceptProposal)) {
+        Effect::Decided(t) => t,
+        e => panic!("the decision is handed to the runner to record at once: {e:?}"),
+    };
     assert_eq!(m.phase(), &Phase::Tare);
     assert_eq!(m.target_g(), Some(p.targets_g[2]));
+    assert_eq!(taken.step_id, "s46");
+    assert_eq!(taken.targets_g, p.targets_g);
+    assert_eq!(taken.proposal.as_deref(), Some(&p));
+    assert!(matches!(
+        &taken.decision,
+        Decision::Reoptimised { targets_g, .. } if *targets_g == p.targets_g
+    ));
+    assert!(!taken.reason.is_empty());
+    // Killed right after the key (no weighing since): the recorded decision is replayed.
+    let at_key = Machine::resume_decided(plan(), &log, Some(&taken.decision)).unwrap();
+    assert_eq!(at_key.phase(), &Phase::Tare);
+    assert_eq!(at_key.position(), m.position());
+    assert_eq!(at_key.target_g(), m.target_g());
+    assert_eq!(at_key.view().additions, m.view().additions);
     let mut decision = None;
     let mut log = log;
     while m.current_step_id().as_deref() == Some("s46") {
@@ -232,7 +225,14 @@ fn declining_goes_on_with_the_rescaling_and_resume_asks_again() {
     r.handle(Event::Key(Key::AcceptProposal));
     assert!(matches!(r.phase(), Phase::Reoptimise { .. }));
     assert!(r.view().notices.last().unwrap().contains("no pigment set"));
-    r.handle(Event::Key(Key::Decline));
+    match r.handle(Event::Key(Key::Decline)) {
+        Effect::Decided(t) => {
+            assert!(matches!(t.decision, Decision::Declined { .. }));
+            assert_eq!(t.proposal, None, "none was ready");
+            assert_eq!(t.targets_g[2], req.inputs[2].declined_g);
+        }
+        e => panic!("{e:?}"),
+    }
     assert_eq!(r.phase(), &Phase::Tare);
     assert_eq!(r.target_g(), Some(req.inputs[2].declined_g));
     let _ = m0;

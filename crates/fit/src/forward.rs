@@ -381,8 +381,17 @@ pub const PROFILE_TABLE: &str = "tables/profile_tables.json";
 pub fn default_model(data_dir: &std::path::Path) -> Result<Box<dyn ForwardModel>> {
     let path = data_dir.join(SHIPPED_TABLE);
     if path.exists() {
+        // Tables without radial profiles (`table build --no-profiles`, older files) cannot carry
+        // the Monte Carlo profile model: fall back to QD rather than fail every command (the
+        // model's name, recorded in results, says which one ran).
+        let has_profiles =
+            data_dir.join(PROFILE_TABLE).exists() || load_tables(&path)?.profiles().is_ok();
+        let model = match DEFAULT_PROFILE_MODEL {
+            ProfileModel::Mc if !has_profiles => ProfileModel::Qd,
+            m => m,
+        };
         model_for(
-            DEFAULT_PROFILE_MODEL,
+            model,
             Some(crate::source::DEFAULT_FIBRE_DIAMETER_MM),
             data_dir,
         )
@@ -395,11 +404,12 @@ pub fn default_model(data_dir: &std::path::Path) -> Result<Box<dyn ForwardModel>
     }
 }
 
-/// The profile model the commands use unless told otherwise. The validation benchmark shows `Mc`
-/// better for recipes, but its single-sample fit stalls on bright semi-infinite samples (albedo
-/// 0.995: sigma_t stops 47 % off), so `Qd` stays the default until that is fixed (README,
-/// fitting section).
-pub const DEFAULT_PROFILE_MODEL: ProfileModel = ProfileModel::Qd;
+/// The profile model the commands use unless told otherwise: `Mc`, because the validation
+/// benchmark (issue 12, README fitting section) shows it better than `Qd` for recipes on every
+/// target group, most of all on dark and thin ones, and its single-sample fit recovers every
+/// case of the grid test (`tests/mc_sample_fit.rs`). [`default_model`] falls back to `Qd` for
+/// tables without radial profiles.
+pub const DEFAULT_PROFILE_MODEL: ProfileModel = ProfileModel::Mc;
 
 /// The forward model `profile_model` with the shipped tables of `data_dir`, seen through a fibre
 /// of `fibre_diameter_mm` (`None`: pencil beam). Both models take the reflectance from the Monte
@@ -417,9 +427,7 @@ pub fn model_for(
             path.display()
         )));
     }
-    let tables = std::sync::Arc::new(tintlab_optics::reflectance_table::ReflectanceTables::load(
-        &path,
-    )?);
+    let tables = load_tables(&path)?;
     Ok(match profile_model {
         ProfileModel::Qd => {
             Box::new(QdWithTable::new(McTableReflectance { tables }).with_source(source))
@@ -430,9 +438,7 @@ pub fn model_for(
             // way round).
             let profile_path = data_dir.join(PROFILE_TABLE);
             let m = if profile_path.exists() {
-                let p = std::sync::Arc::new(
-                    tintlab_optics::reflectance_table::ReflectanceTables::load(&profile_path)?,
-                );
+                let p = load_tables(&profile_path)?;
                 crate::mc_profile::McProfileWithTable::from_parts(p, tables)?
             } else {
                 crate::mc_profile::McProfileWithTable::new(tables)?
@@ -440,6 +446,36 @@ pub fn model_for(
             Box::new(m.with_source(source))
         }
     })
+}
+
+/// A table file, loaded once per process and shared: loading and preparing the shipped tables
+/// (parsing 2 MB of JSON, smoothing the profiles) takes 5-30 ms, and the TUI builds a model for
+/// every lab action. Keyed by path, modification time and length, so a rebuilt file is read again.
+fn load_tables(
+    path: &std::path::Path,
+) -> Result<std::sync::Arc<tintlab_optics::reflectance_table::ReflectanceTables>> {
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    type Key = (std::path::PathBuf, Option<std::time::SystemTime>, u64);
+    type Tables = tintlab_optics::reflectance_table::ReflectanceTables;
+    static CACHE: OnceLock<Mutex<HashMap<Key, Arc<Tables>>>> = OnceLock::new();
+    let meta = std::fs::metadata(path).ok();
+    let key: Key = (
+        path.canonicalize().unwrap_or_else(|_| path.to_path_buf()),
+        meta.as_ref().and_then(|m| m.modified().ok()),
+        meta.as_ref().map_or(0, |m| m.len()),
+    );
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(t) = cache.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        return Ok(t.clone());
+    }
+    // Loaded outside the lock: two threads may both load a cold file, which is harmless.
+    let t = Arc::new(Tables::load(path)?);
+    let mut c = cache.lock().unwrap_or_else(|e| e.into_inner());
+    // Files are few (shipped tables, a test's rebuilt ones); drop stale versions of this path.
+    c.retain(|k, _| k.0 != key.0);
+    c.insert(key, t.clone());
+    Ok(t)
 }
 
 /// The workspace's `data/` directory (for tests and benches).

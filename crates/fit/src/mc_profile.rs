@@ -7,8 +7,9 @@
 //!   R(r) = sigma_t^2 R_opt(r sigma_t)                       (as pbrt's tabulated BSSRDF),
 //! and the device sees it through its fibre ([`ProfileSource`]). Diffusion's error for dark and
 //! optically thin slabs (the paper's "silicone mixture 2", section 10.1) is absent by
-//! construction; what remains is the table's interpolation and Monte Carlo noise. Beyond the
-//! table's last radius (50 mean free paths) the QD far field continues the table's profile.
+//! construction; what remains is the table's interpolation and Monte Carlo noise. Towards the
+//! table's last radius (50 mean free paths) the profile blends into the QD far field, which
+//! continues it beyond.
 
 use std::sync::Arc;
 
@@ -21,6 +22,10 @@ use crate::forward::{
     BandPrediction, ForwardModel, McTableReflectance, ProfileModel, ReflectanceLookup, SlabBand,
 };
 use crate::source::ProfileSource;
+
+/// Where the blend from the table to the QD far field starts, as a fraction of the table's last
+/// radius (50 mfp): 30 mfp, about four table nodes.
+const BLEND_START: f64 = 0.6;
 
 /// The Monte Carlo profile table's shape with the Monte Carlo reflectance table.
 pub struct McProfileWithTable {
@@ -103,13 +108,18 @@ impl ForwardModel for McProfileWithTable {
         let s = table.slice(slab.albedo, tau)?;
         let sigma_t = slab.sigma_t_per_mm;
         // Beyond the table's last radius (50 mfp) the profile is diffusion's far field, where
-        // diffusion is accurate (many scattering orders): continue with the QD shape, joined to
-        // the table at the last radius. (A log-log extrapolation of the last two nodes is a power
-        // law, not the exponential tail: bright thick samples are fitted out to 100-200 mfp.)
+        // diffusion is accurate (many scattering orders): continue with the QD shape. (A
+        // log-log extrapolation of the last two nodes is a power law, not the exponential
+        // tail: bright thick samples are fitted out to 100-200 mfp.) The two are blended in
+        // ln R over [BLEND_START, 1] x 50 mfp with a smoothstep in ln r, QD shifted to meet the
+        // table where the blend starts: ln R and its slope stay continuous, so eq. 9's distance
+        // stays smooth in sigma_t when a fit range's end crosses the join (a hard switch at
+        // 50 mfp left a kink there and a local minimum beside it).
         let join_mm = table.radii().r_max_mfp / sigma_t;
+        let blend_mm = BLEND_START * join_mm;
         let reach_mm = r_mm.iter().copied().fold(0.0, f64::max)
             + 0.5 * self.source.diameter_mm().unwrap_or(0.0);
-        let tail = if reach_mm > join_mm {
+        let tail = if reach_mm > blend_mm {
             let qd = QuantizedDiffusion::with_options(
                 QdParams {
                     albedo: slab.albedo,
@@ -122,18 +132,35 @@ impl ForwardModel for McProfileWithTable {
                     ..QdOptions::default()
                 },
             )?;
-            let q_join = qd.profile(join_mm);
-            let scale = if q_join > 0.0 {
-                s.value_per_mm2(join_mm, sigma_t) / q_join
+            let (t0, q0) = (s.value_per_mm2(blend_mm, sigma_t), qd.profile(blend_mm));
+            let shift = if t0 > 0.0 && q0 > 0.0 {
+                Some(t0.ln() - q0.ln())
             } else {
-                0.0
+                None
             };
-            Some((qd, scale))
+            shift.map(|c| (qd, c))
         } else {
             None
         };
+        let ln_span = 1.0 / (join_mm / blend_mm).ln();
         let pencil = |r: f64| match &tail {
-            Some((qd, scale)) if r > join_mm => scale * qd.profile(r),
+            Some((qd, shift)) if r > blend_mm => {
+                let q = qd.profile(r);
+                if q <= 0.0 {
+                    return 0.0;
+                }
+                let ln_q = q.ln() + shift;
+                if r >= join_mm {
+                    return ln_q.exp();
+                }
+                let x = (r / blend_mm).ln() * ln_span;
+                let w = x * x * (3.0 - 2.0 * x);
+                let t = s.value_per_mm2(r, sigma_t);
+                if t <= 0.0 {
+                    return ln_q.exp();
+                }
+                ((1.0 - w) * t.ln() + w * ln_q).exp()
+            }
             _ => s.value_per_mm2(r, sigma_t),
         };
         let profile = self.source.profile(r_mm, pencil)?;

@@ -3,7 +3,9 @@
 //!
 //! Initial guess: albedo from the reflectance table assuming a semi-infinite sample, sigma_t from
 //! the asymptotic slope of log(r R_d) (eq. 8: slope = -sqrt(sigma_a / D)), then the two steps
-//! again with the real thickness, a few times. Then Levenberg-Marquardt (the
+//! again with the real thickness, a few times; when that loop does not settle (thin slabs, where
+//! eq. 8's slope says little about sigma_t), a scan of sigma_t along the curve of matching
+//! reflectance picks the start. Then Levenberg-Marquardt (the
 //! `levenberg-marquardt` crate) on eq. 7 in the unconstrained coordinates
 //! (logit albedo, ln sigma_t): a single material's optimum is interior, so a reparametrisation
 //! is harmless here (unlike recipes, see `bounded_lm`).
@@ -17,7 +19,7 @@ use serde::Serialize;
 use tintlab_measure::{fit_range::line_fit, BandMeasurement, Measurement, ReflectanceConvention};
 use tintlab_model::{Band, BANDS};
 
-use crate::distance::{band_residuals, band_residuals_and_jacobian, BandTarget, Distance};
+use crate::distance::{band_residuals, BandTarget, Distance};
 use crate::error::{FitError, Result};
 use crate::forward::{ForwardModel, SlabBand};
 
@@ -51,7 +53,8 @@ pub fn sigma_t_from_slope(slope_per_mm: f64, albedo: f64) -> f64 {
     k * ((2.0 - a) / (3.0 * (1.0 - a))).sqrt()
 }
 
-/// The paper's initial-guess loop (section 6.2). Returns (albedo, sigma_t in 1/mm).
+/// The paper's initial-guess loop (section 6.2). Returns (albedo, sigma_t in 1/mm): the best
+/// of [`initial_guesses`].
 pub fn initial_guess(
     model: &dyn ForwardModel,
     band: &BandMeasurement,
@@ -59,6 +62,18 @@ pub fn initial_guess(
     thickness_mm: Option<f64>,
     eta: f64,
 ) -> Result<(f64, f64)> {
+    Ok(initial_guesses(model, band, convention, thickness_mm, eta)?[0])
+}
+
+/// Starting points for the fit, best first: the paper's loop (section 6.2), and when that loop
+/// does not settle, the best point of a sigma_t scan too (see the body).
+pub fn initial_guesses(
+    model: &dyn ForwardModel,
+    band: &BandMeasurement,
+    convention: ReflectanceConvention,
+    thickness_mm: Option<f64>,
+    eta: f64,
+) -> Result<Vec<(f64, f64)>> {
     let (r, v) = band
         .profile
         .points_in(band.fit_range.r0_mm, band.fit_range.r1_mm);
@@ -71,20 +86,94 @@ pub fn initial_guess(
     let slope = if slope < 0.0 { slope } else { -0.1 };
     let mut albedo = model.invert_albedo(band.reflectance, None, eta, convention)?;
     let mut sigma_t = sigma_t_from_slope(slope, albedo);
-    if thickness_mm.is_some() {
-        for _ in 0..5 {
-            let tau = thickness_mm.map(|d| d * sigma_t);
-            let a = model.invert_albedo(band.reflectance, tau, eta, convention)?;
-            let s = sigma_t_from_slope(slope, a);
-            let done = (a - albedo).abs() < 1e-6 && (s - sigma_t).abs() < 1e-6 * s;
-            albedo = a;
-            sigma_t = s;
-            if done {
-                break;
-            }
+    let Some(d_mm) = thickness_mm else {
+        return Ok(vec![clamp_guess(albedo, sigma_t)]);
+    };
+    let mut converged = false;
+    // Whether the last step still moved sigma_t or 1 - albedo by more than 1 %: a slowly
+    // converging loop (thick slabs) is a good start, a running-away one is not.
+    let mut settled = false;
+    for _ in 0..5 {
+        let a = model.invert_albedo(band.reflectance, Some(d_mm * sigma_t), eta, convention)?;
+        let s = sigma_t_from_slope(slope, a);
+        converged = (a - albedo).abs() < 1e-6 && (s - sigma_t).abs() < 1e-6 * s;
+        settled =
+            (a - albedo).abs() <= 0.01 * (1.0 - a).max(1e-6) && (s - sigma_t).abs() <= 0.01 * s;
+        albedo = a;
+        sigma_t = s;
+        if converged {
+            break;
         }
     }
-    Ok((albedo.clamp(1e-4, 1.0 - 1e-7), sigma_t.max(1e-4)))
+    // Eq. 8's slope is diffusion's for a semi-infinite medium; in an optically thin slab the
+    // profile's fall-off is set by the thickness instead, and the loop can run away (a thin
+    // bright slab's reflectance needs albedo -> 1 at the first tau, which makes the slope's
+    // sigma_t huge, which makes the slab thick ...) and end on a bound. Then scan sigma_t along
+    // the curve where the reflectance matches (eq. 7's second term zero) for the best profile
+    // distance; LM starts from both (the better first) and keeps the better end.
+    let at_bound = !(INVERSION_MIN < albedo && albedo < INVERSION_MAX);
+    let loop_guess = clamp_guess(albedo, sigma_t);
+    if !(converged || settled) || at_bound {
+        let target = BandTarget::from_band(band, convention)?;
+        let loop_d = distance_or_inf(model, &target, loop_guess, thickness_mm, eta);
+        let mut best: Option<((f64, f64), f64)> = None;
+        for k in 0..SCAN_POINTS {
+            let s = SCAN_MIN_PER_MM * SCAN_RATIO.powi(k as i32);
+            let a = model.invert_albedo(band.reflectance, Some(d_mm * s), eta, convention)?;
+            // On the inversion's bounds the reflectance is out of reach at this tau: not a
+            // point of the matching curve (and a start at albedo 1 - 1e-6 cannot move).
+            if !(INVERSION_MIN < a && a < INVERSION_MAX) {
+                continue;
+            }
+            let guess = clamp_guess(a, s);
+            let d = distance_or_inf(model, &target, guess, thickness_mm, eta);
+            if best.is_none_or(|(_, bd)| d < bd) {
+                best = Some((guess, d));
+            }
+        }
+        return Ok(match best {
+            Some((g, d)) if d < loop_d => vec![g, loop_guess],
+            Some((g, _)) => vec![loop_guess, g],
+            None => vec![loop_guess],
+        });
+    }
+    Ok(vec![loop_guess])
+}
+
+/// The albedo range of initial guesses, and (just inside) the bounds of
+/// [`ForwardModel::invert_albedo`], 0.01 and 0.999999.
+const ALBEDO_GUESS_MIN: f64 = 1e-4;
+const ALBEDO_GUESS_MAX: f64 = 1.0 - 1e-6;
+const INVERSION_MIN: f64 = 0.01 + 1e-9;
+const INVERSION_MAX: f64 = 1.0 - 1e-6 - 1e-12;
+/// The sigma_t scan of [`initial_guess`]: 0.01 to 100 /mm in steps of sqrt 2 (27 points).
+const SCAN_MIN_PER_MM: f64 = 0.01;
+const SCAN_RATIO: f64 = std::f64::consts::SQRT_2;
+const SCAN_POINTS: usize = 27;
+
+fn clamp_guess(albedo: f64, sigma_t_per_mm: f64) -> (f64, f64) {
+    (
+        albedo.clamp(ALBEDO_GUESS_MIN, ALBEDO_GUESS_MAX),
+        sigma_t_per_mm.max(1e-4),
+    )
+}
+
+fn distance_or_inf(
+    model: &dyn ForwardModel,
+    target: &BandTarget,
+    (albedo, sigma_t_per_mm): (f64, f64),
+    thickness_mm: Option<f64>,
+    eta: f64,
+) -> f64 {
+    let slab = SlabBand {
+        albedo,
+        sigma_t_per_mm,
+        thickness_mm,
+        eta,
+    };
+    target
+        .distance_of(model, &slab)
+        .map_or(f64::INFINITY, |d| d.total())
 }
 
 /// The least-squares problem of eq. 7 for one band, in (logit albedo, ln sigma_t).
@@ -146,7 +235,7 @@ impl LeastSquaresProblem<f64, Dyn, U2> for SampleBandProblem<'_> {
     }
     fn jacobian(&self) -> Option<nalgebra::OMatrix<f64, Dyn, U2>> {
         let s = self.slab();
-        let (_, d_a, d_s) = band_residuals_and_jacobian(self.model, self.target, &s).ok()?;
+        let (d_a, d_s) = central_differences(self.model, self.target, &s).ok()?;
         let n = d_a.len();
         // Chain rule: d albedo / d y0 = a (1 - a), d sigma_t / d y1 = sigma_t.
         let ja = s.albedo * (1.0 - s.albedo);
@@ -160,6 +249,52 @@ impl LeastSquaresProblem<f64, Dyn, U2> for SampleBandProblem<'_> {
     }
 }
 
+/// d residuals / d albedo and d residuals / d sigma_t by central differences, with the steps of
+/// [`crate::distance::band_residuals_and_jacobian`] (relative to 1 - albedo, so a bright
+/// sample's steep rho(albedo) is resolved), without its residuals at the point itself: LM has
+/// just computed those, and a prediction is most of a fit's time.
+fn central_differences(
+    model: &dyn ForwardModel,
+    target: &BandTarget,
+    slab: &SlabBand,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let one_minus = (1.0 - slab.albedo).max(1e-9);
+    let ha = (1e-3 * one_minus).min(1e-4 * slab.albedo.max(1e-3));
+    let (up, dn) = (
+        SlabBand {
+            albedo: (slab.albedo + ha).min(1.0),
+            ..*slab
+        },
+        SlabBand {
+            albedo: (slab.albedo - ha).max(0.0),
+            ..*slab
+        },
+    );
+    let h = up.albedo - dn.albedo;
+    let d_a = band_residuals(model, target, &up)?
+        .iter()
+        .zip(&band_residuals(model, target, &dn)?)
+        .map(|(u, d)| (u - d) / h)
+        .collect();
+    let hs = 1e-4 * slab.sigma_t_per_mm;
+    let (up, dn) = (
+        SlabBand {
+            sigma_t_per_mm: slab.sigma_t_per_mm + hs,
+            ..*slab
+        },
+        SlabBand {
+            sigma_t_per_mm: slab.sigma_t_per_mm - hs,
+            ..*slab
+        },
+    );
+    let d_s = band_residuals(model, target, &up)?
+        .iter()
+        .zip(&band_residuals(model, target, &dn)?)
+        .map(|(u, d)| (u - d) / (2.0 * hs))
+        .collect();
+    Ok((d_a, d_s))
+}
+
 /// Fit one band: initial guess, then LM on eq. 7.
 pub fn fit_band(
     model: &dyn ForwardModel,
@@ -169,8 +304,18 @@ pub fn fit_band(
     eta: f64,
 ) -> Result<BandFit> {
     let target = BandTarget::from_band(band, convention)?;
-    let (a0, s0) = initial_guess(model, band, convention, thickness_mm, eta)?;
-    fit_band_from(model, &target, thickness_mm, eta, a0, s0)
+    let mut best: Option<BandFit> = None;
+    for (a0, s0) in initial_guesses(model, band, convention, thickness_mm, eta)? {
+        let f = fit_band_from(model, &target, thickness_mm, eta, a0, s0)?;
+        if best.as_ref().is_none_or(|b| f.residual < b.residual) {
+            best = Some(f);
+        }
+        // A start that reaches the noise floor needs no second opinion.
+        if f.residual < 1e-12 {
+            break;
+        }
+    }
+    best.ok_or_else(|| FitError::Solver("no starting point for the fit".into()))
 }
 
 /// LM on eq. 7 from a given start.
@@ -289,6 +434,28 @@ mod tests {
             );
         }
         assert!((z[8] - 5.0 / 7.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn jacobian_columns_are_those_of_the_distance_module() {
+        // The same steps and arithmetic as distance::band_residuals_and_jacobian (which the
+        // mixture fits use), minus the residuals at the point: identical columns.
+        use crate::forward::{QdTotalReflectance, QdWithTable};
+        let model = QdWithTable::new(QdTotalReflectance::default());
+        let r: Vec<f64> = (0..20).map(|i| 1.0 + 0.5 * i as f64).collect();
+        let v: Vec<f64> = r.iter().map(|r| (-0.7 * r).exp() / r).collect();
+        let target = BandTarget::new(r, v, 0.4, ReflectanceConvention::Device45_0).unwrap();
+        for thickness_mm in [Some(3.0), None] {
+            let slab = SlabBand {
+                albedo: 0.97,
+                sigma_t_per_mm: 1.3,
+                thickness_mm,
+                eta: 1.41,
+            };
+            let (_, a, s) =
+                crate::distance::band_residuals_and_jacobian(&model, &target, &slab).unwrap();
+            assert_eq!(central_differences(&model, &target, &slab).unwrap(), (a, s));
+        }
     }
 
     #[test]

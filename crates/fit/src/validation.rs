@@ -3,7 +3,9 @@
 //! matched by the recipe optimiser with a pigment set (fitted from a synthetic database), and the
 //! recipe's own Monte Carlo simulation (with the *true* pigments) compared with the target:
 //! - relative reflectance error |rho_recipe - rho_target| / rho_target (device_45_0), mean over
-//!   bands; the two runs share their random numbers (same seed), so MC noise mostly cancels;
+//!   bands; the two runs share their random numbers (same seed), so the comparison's own noise
+//!   mostly cancels (the noise of the *measured* reflectance the optimiser matched does not: see
+//!   [`measure_targets_split`]);
 //! - relative reduced-mean-free-path error |1/sigma_t,recipe - 1/sigma_t,target| * sigma_t,target,
 //!   mean over bands (true coefficients of both mixtures).
 
@@ -260,20 +262,42 @@ pub fn compare_with(
 pub struct MeasuredTarget {
     pub target: ValidationTarget,
     pub measurement: Measurement,
-    /// The spec (and seed) it was measured with; the comparison runs reuse its seeds.
+    /// The spec (and seed) it was measured with, with the comparison's photons
+    /// ([`measure_targets_split`]); the comparison runs reuse its seeds.
     pub spec: MeasureSpec,
-    /// Its Monte Carlo reflectance per band (no device noise), the comparison's reference.
+    /// Its Monte Carlo reflectance per band (no device noise) at the comparison's photons and
+    /// seeds, the comparison's reference.
     pub reflectance: Vec<f64>,
 }
 
-/// Measure every target (target i gets seed `spec.seed + 1000 i`).
+/// Measure every target (target i gets seed `spec.seed + 1000 i`); the comparison runs use the
+/// same photons as the measurement.
 pub fn measure_targets(
     truth: &PigmentSet,
     targets: &[ValidationTarget],
     spec: &MeasureSpec,
 ) -> Result<Vec<MeasuredTarget>> {
+    measure_targets_split(truth, targets, spec, spec.reflectance_photons)
+}
+
+/// [`measure_targets`] with the comparison's Monte Carlo runs (the recipe's and the target's
+/// reference, sharing seeds) at `compare_photons` instead of the measurement's
+/// `spec.reflectance_photons`. The optimiser matches the *measured* reflectance, so that run's
+/// noise enters the recipe in full and the recipe's own run (same seeds) repeats it rather than
+/// cancelling it: it has to be small (millions of photons for a 0.05 % SE, see
+/// `tests/error_budget.rs`). The comparison only needs the *difference* of two runs with common
+/// random numbers, which is far less noisy, so it can run with fewer photons. Targets are
+/// measured in parallel (deterministic: every run has its own seed).
+pub fn measure_targets_split(
+    truth: &PigmentSet,
+    targets: &[ValidationTarget],
+    spec: &MeasureSpec,
+    compare_photons: u64,
+) -> Result<Vec<MeasuredTarget>> {
+    use rayon::prelude::*;
     targets
-        .iter()
+        .par_iter()
+        .with_max_len(1)
         .enumerate()
         .map(|(i, t)| {
             let slabs = slabs_of(&truth.mix(&t.fractions)?, Some(t.thickness_mm), truth.eta);
@@ -281,11 +305,21 @@ pub fn measure_targets(
                 seed: spec.seed.wrapping_add(1000 * i as u64),
                 ..*spec
             };
+            let compare_spec = MeasureSpec {
+                reflectance_photons: compare_photons,
+                ..ms
+            };
+            let reflectance = if compare_photons == ms.reflectance_photons {
+                // The measurement's own runs (same seeds): computed once.
+                target_reflectances(truth, t, &ms)?
+            } else {
+                target_reflectances(truth, t, &compare_spec)?
+            };
             Ok(MeasuredTarget {
                 target: t.clone(),
                 measurement: measure_by_mc(&t.name, &slabs, &ms)?,
-                reflectance: target_reflectances(truth, t, &ms)?,
-                spec: ms,
+                reflectance,
+                spec: compare_spec,
             })
         })
         .collect()

@@ -4,9 +4,12 @@
 //! 4's 16 targets and issue 12's 7 dark and thin ones, a pigment set fitted by each model from
 //! one simulated Monte Carlo database, global and local) is
 //! `cargo test -p tintlab-fit --release --test mc_validation -- --ignored --nocapture`
-//! (about 30 min on this machine; `VALIDATION_PHOTONS` sets the photons per band and run,
-//! default 200000; `TINTLAB_FIT_DATA=DIR` takes the tables from DIR/tables), and asserts the
-//! issues' targets after printing every table.
+//! (about 30 min on this machine; `VALIDATION_PHOTONS` sets the photons per band of the profiles
+//! and of the comparison runs, default 200000; `VALIDATION_REFLECTANCE_PHOTONS` those of the
+//! targets' measured reflectance, default 4000000; `VALIDATION_DEVICE_NOISE=0` measures the
+//! targets without device noise, as the paper's path-traced targets; `TINTLAB_FIT_DATA=DIR`
+//! takes the tables from DIR/tables), and asserts the issues' targets after printing every
+//! table.
 
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
 use tintlab_fit::forward::{model_for, workspace_data_dir, ProfileModel};
@@ -14,8 +17,8 @@ use tintlab_fit::local::LocalContext;
 use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
 use tintlab_fit::synth::MeasureSpec;
 use tintlab_fit::validation::{
-    dark_thin_targets, measure_targets, recovery_table, run, run_measured, side_by_side,
-    standard_targets, summarise, table,
+    dark_thin_targets, measure_targets, measure_targets_split, recovery_table, run, run_measured,
+    side_by_side, standard_targets, summarise, table,
 };
 use tintlab_model::PigmentSet;
 
@@ -98,19 +101,40 @@ fn full_validation_meets_the_issue_targets() {
     // One database for both models (designed with QD, "measured" by Monte Carlo with the fibre).
     let design = model_for(ProfileModel::Qd, Some(1.0), &data_dir()).unwrap();
     let db = simulate_database(design.as_ref(), &t, &DilutionSpec::default()).unwrap();
-    let spec = MeasureSpec {
-        reflectance_photons: photons,
+    // The measured reflectance's own noise enters the recipe in full (see
+    // `measure_targets_split`): 4M photons give a 0.03-0.05 % SE; the profile and the
+    // comparison runs (common random numbers) need far fewer.
+    let rho_photons = std::env::var("VALIDATION_REFLECTANCE_PHOTONS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(4_000_000u64);
+    let device_noise = std::env::var("VALIDATION_DEVICE_NOISE").as_deref() != Ok("0");
+    let mut spec = MeasureSpec {
+        reflectance_photons: rho_photons,
         profile_photons: photons,
         ..MeasureSpec::default()
     };
+    if !device_noise {
+        spec.reflectance_noise_rel = 0.0;
+        spec.profile_noise_rel = 0.0;
+    }
     let targets: Vec<_> = standard_targets()
         .into_iter()
         .chain(dark_thin_targets())
         .collect();
-    let measured = measure_targets(&t, &targets, &spec).unwrap();
+    let measured = measure_targets_split(&t, &targets, &spec, photons).unwrap();
     println!(
-        "reflectance weight of eq. 7: {} (TINTLAB_REFLECTANCE_WEIGHT), {photons} photons",
-        tintlab_fit::distance::default_reflectance_weight()
+        "reflectance weight of eq. 7: {} (TINTLAB_REFLECTANCE_WEIGHT); targets' reflectance \
+         {rho_photons} photons (VALIDATION_REFLECTANCE_PHOTONS), profiles and comparison {photons} \
+         (VALIDATION_PHOTONS); device noise on the targets {} (VALIDATION_DEVICE_NOISE=0: off); \
+         tables from {}",
+        tintlab_fit::distance::default_reflectance_weight(),
+        if device_noise {
+            "0.1 % on rho, 1 % per profile value"
+        } else {
+            "off"
+        },
+        data_dir().display()
     );
     println!(
         "database and {} targets measured in {:.0} s",

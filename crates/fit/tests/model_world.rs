@@ -12,7 +12,7 @@ use tintlab_fit::bounded_lm::{numeric_jacobian, Problem};
 use tintlab_fit::database::Database;
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
 use tintlab_fit::distance::BandTarget;
-use tintlab_fit::forward::{workspace_data_dir, ForwardModel, SlabBand};
+use tintlab_fit::forward::{workspace_data_dir, ForwardModel, ProfileModel, SlabBand};
 use tintlab_fit::local::{local_recipe, mixture_similarity, LocalContext, LocalOptions};
 use tintlab_fit::mixture::{PigmentBandProblem, RecipeProblem};
 use tintlab_fit::pigment_fit::{
@@ -25,20 +25,31 @@ use tintlab_measure::ReflectanceConvention;
 use tintlab_model::{Band, PigmentSet};
 
 fn model() -> &'static dyn ForwardModel {
-    static M: OnceLock<Box<dyn ForwardModel>> = OnceLock::new();
-    // The QD model through the fibre (the fitting machinery is what is tested here). With the
-    // Monte Carlo profile model the semi-infinite single-sample case (a' 0.995, sigma_t 1 /mm)
-    // stalls at sigma_t 1.47 /mm (residual 1.8e-3): an open issue of the table's semi-infinite
-    // column, see the session-2 report.
-    M.get_or_init(|| {
-        tintlab_fit::forward::model_for(
-            tintlab_fit::forward::ProfileModel::Qd,
-            Some(1.0),
-            &workspace_data_dir(),
-        )
-        .unwrap()
+    // The QD model through the fibre for the recipe and pigment machinery; the single-sample
+    // cases run with both profile models (`both_models`).
+    model_of(ProfileModel::Qd)
+}
+
+fn model_of(which: ProfileModel) -> &'static dyn ForwardModel {
+    static QD: OnceLock<Box<dyn ForwardModel>> = OnceLock::new();
+    static MC: OnceLock<Box<dyn ForwardModel>> = OnceLock::new();
+    let cell = match which {
+        ProfileModel::Qd => &QD,
+        ProfileModel::Mc => &MC,
+    };
+    cell.get_or_init(|| {
+        tintlab_fit::forward::model_for(which, Some(1.0), &workspace_data_dir()).unwrap()
     })
     .as_ref()
+}
+
+/// Both profile models (session 2's Monte Carlo model stalled on the semi-infinite case below,
+/// a' 0.995, sigma_t 1 /mm, at 1.47 /mm: the table's node-to-node noise, now smoothed on load).
+fn both_models() -> [(ProfileModel, &'static dyn ForwardModel); 2] {
+    [
+        (ProfileModel::Qd, model_of(ProfileModel::Qd)),
+        (ProfileModel::Mc, model_of(ProfileModel::Mc)),
+    ]
 }
 
 fn truth() -> PigmentSet {
@@ -71,52 +82,58 @@ fn database() -> &'static Database {
 
 #[test]
 fn single_sample_fit_recovers_the_parameters() {
-    for (a, s, d) in [
-        (0.999, 1.8, Some(25.0)),
-        (0.9, 0.6, Some(20.0)),
-        (0.97, 2.0, Some(3.0)),
-        (0.995, 1.0, None),
-    ] {
-        let slab = SlabBand {
-            albedo: a,
-            sigma_t_per_mm: s,
-            thickness_mm: d,
-            eta: 1.41,
-        };
-        let m = measure_by_model("t", &[slab; 5], model(), &quiet()).unwrap();
-        let band = m.band(Band::Green);
-        let f = fit_band(
-            model(),
-            band,
-            m.reflectance_convention,
-            m.thickness_mm,
-            m.eta,
-        )
-        .unwrap();
-        assert!(
-            (1.0 - f.albedo) / (1.0 - a) - 1.0 < 1e-3 && (f.sigma_t_per_mm / s - 1.0).abs() < 1e-3,
-            "({a}, {s}, {d:?}): fit {f:?}"
-        );
-        assert!(f.residual < 1e-10, "{f:?}");
+    for (which, model) in both_models() {
+        for (a, s, d) in [
+            (0.999, 1.8, Some(25.0)),
+            (0.9, 0.6, Some(20.0)),
+            (0.97, 2.0, Some(3.0)),
+            (0.995, 1.0, None),
+        ] {
+            let slab = SlabBand {
+                albedo: a,
+                sigma_t_per_mm: s,
+                thickness_mm: d,
+                eta: 1.41,
+            };
+            let m = measure_by_model("t", &[slab; 5], model, &quiet()).unwrap();
+            let band = m.band(Band::Green);
+            let f = fit_band(model, band, m.reflectance_convention, m.thickness_mm, m.eta).unwrap();
+            assert!(
+                ((1.0 - f.albedo) / (1.0 - a) - 1.0).abs() < 1e-3
+                    && (f.sigma_t_per_mm / s - 1.0).abs() < 1e-3,
+                "{which} ({a}, {s}, {d:?}): fit {f:?}"
+            );
+            // Noise-free captures: the minimum is the truth, eq. 7 vanishes there (the Monte
+            // Carlo model's minimum is as flat as QD's to ~1e-10).
+            assert!(f.residual < 1e-10, "{which}: {f:?}");
+        }
     }
 }
 
 #[test]
 fn sample_problem_jacobian_matches_numerical_differentiation() {
-    let slab = SlabBand {
-        albedo: 0.98,
-        sigma_t_per_mm: 1.2,
-        thickness_mm: Some(10.0),
-        eta: 1.41,
-    };
-    let m = measure_by_model("t", &[slab; 5], model(), &MeasureSpec::default()).unwrap();
-    let target =
-        BandTarget::from_band(m.band(Band::Blue), ReflectanceConvention::Device45_0).unwrap();
-    let mut p = SampleBandProblem::new(model(), &target, Some(10.0), 1.41, 0.97, 1.5);
-    let analytic = p.jacobian().unwrap();
-    let numeric = differentiate_numerically(&mut p).unwrap();
-    let err = (&analytic - &numeric).amax() / numeric.amax();
-    assert!(err < 1e-4, "relative Jacobian error {err}");
+    for (which, model) in both_models() {
+        for (thickness, a0, s0) in [(Some(10.0), 0.97, 1.5), (None, 0.99, 0.8)] {
+            let slab = SlabBand {
+                albedo: 0.98,
+                sigma_t_per_mm: 1.2,
+                thickness_mm: thickness,
+                eta: 1.41,
+            };
+            let m = measure_by_model("t", &[slab; 5], model, &MeasureSpec::default()).unwrap();
+            let target =
+                BandTarget::from_band(m.band(Band::Blue), ReflectanceConvention::Device45_0)
+                    .unwrap();
+            let mut p = SampleBandProblem::new(model, &target, thickness, 1.41, a0, s0);
+            let analytic = p.jacobian().unwrap();
+            let numeric = differentiate_numerically(&mut p).unwrap();
+            let err = (&analytic - &numeric).amax() / numeric.amax();
+            assert!(
+                err < 1e-4,
+                "{which}, {thickness:?}: relative Jacobian error {err}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -1,12 +1,14 @@
 //! Import of a five-band capture folder with 1600x1200 (1.9 Mpixel) images, as the paper's
 //! camera gives: merged OpenEXR images, and 16-bit PNG exposure stacks (merged on import).
 //! The capture is rendered once by the device simulator from a reference profile (eq. 8's
-//! asymptote; the Monte Carlo is not what is timed here).
+//! asymptote; the Monte Carlo is not what is timed here). Also the simulator's fibre convolution
+//! of one band's pencil profile (`seen_profile`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use tintlab_measure::capture::{import_capture_path, ImportOptions};
 use tintlab_measure::simulate::{
-    render_capture, BandTruth, DeviceSim, OutputFormat, RadialTable, SampleTruth, SimOptions,
+    render_capture, seen_profile, BandTruth, DeviceSim, OutputFormat, RadialTable, SampleTruth,
+    SimOptions,
 };
 use tintlab_model::BANDS;
 
@@ -32,6 +34,7 @@ fn sample() -> SampleTruth {
                 )
             })
             .collect(),
+        profile_source_diameter_mm: 0.0,
         source: "bench reference profile".into(),
     }
 }
@@ -55,5 +58,16 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The fibre convolution the simulator does per band of a 1600x1200 capture at 0.0125 mm/px
+/// (0.9 mm to the image diagonal every 0.0125 mm: 1925 radii).
+fn fibre(c: &mut Criterion) {
+    let s = sample();
+    let pencil = &s.bands[&tintlab_model::Band::Green].profile;
+    let r_hi = (1600f64).hypot(1200.0) * 0.0125 + 0.0125;
+    c.bench_function("seen_profile_1mm_fibre_1600x1200", |b| {
+        b.iter(|| seen_profile(pencil, 1.0, 0.8875, r_hi, 0.0125).unwrap())
+    });
+}
+
+criterion_group!(benches, bench, fibre);
 criterion_main!(benches);

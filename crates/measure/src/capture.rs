@@ -1,7 +1,8 @@
 //! Import of a device capture folder (paper section 5): load or merge the HDR images, check
 //! them against the geometry, compute each band's reflectance by eq. 6 with the reference-patch
 //! LED-drift correction, extract the profile along the scanline, choose the fit range, and
-//! flag what looks wrong.
+//! flag what looks wrong. The profile fibre's diameter (`geometry.fibre_diameter_mm`, issue 12)
+//! goes into the provenance, so fits see the profile through the same disk.
 //!
 //! Coordinates: pixel (i, j) is column i, row j, and its centre is at (i, j) in the units of
 //! `geometry.fibre_px`.
@@ -338,7 +339,17 @@ pub fn import_capture(
             ));
         }
     }
-    notes.push("profile source: the fibre treated as a point at its centre (its 1 mm disk is not deconvolved)".into());
+    // The profile stays the disk's (a deconvolution would amplify noise); fitters convolve
+    // their pencil-beam models with the same disk instead (tintlab_optics::fibre).
+    notes.push(if m.fibre_diameter_mm > 0.0 {
+        format!(
+            "profile source: a fibre of {} mm diameter in contact (the profile is seen through its disk, not deconvolved)",
+            m.fibre_diameter_mm
+        )
+    } else {
+        "profile source: a pencil beam at the fibre centre".into()
+    });
+    notes.extend(m.fibre_note.clone());
     let mf = &m.manifest;
     let measurement = Measurement {
         format_version: FORMAT_VERSION,
@@ -360,6 +371,7 @@ pub fn import_capture(
             )),
             source_files,
             notes,
+            fibre_diameter_mm: Some(m.fibre_diameter_mm),
         },
     };
     measurement.validate().map_err(|e| e.in_file(&m.path))?;

@@ -53,6 +53,9 @@ pub struct ImportReport {
     pub name: String,
     pub reflectance_convention: ReflectanceConvention,
     pub thickness_mm: Option<f64>,
+    /// The profile fibre's diameter the measurement records, mm (0 = pencil beam; None = not
+    /// recorded).
+    pub fibre_diameter_mm: Option<f64>,
     pub bands: BTreeMap<Band, BandReport>,
 }
 
@@ -112,6 +115,7 @@ pub fn import_path(req: &ImportRequest) -> Result<(Measurement, ImportReport)> {
         name: m.name.clone(),
         reflectance_convention: m.reflectance_convention,
         thickness_mm: m.thickness_mm,
+        fibre_diameter_mm: m.provenance.fibre_diameter_mm,
         bands: m
             .bands
             .iter()

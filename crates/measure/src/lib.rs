@@ -21,6 +21,7 @@ pub mod measurement;
 pub mod plain;
 pub mod simulate;
 pub mod simulate_mc;
+pub mod simulate_qd;
 
 pub use error::{MeasureError, Result};
 pub use fit_range::{auto_fit_range, FitRange, FitRangeOptions, FitRangeSource};

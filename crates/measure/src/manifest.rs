@@ -16,6 +16,13 @@ use crate::image::Rect;
 use crate::measurement::band_list;
 
 pub const MANIFEST_VERSION: u32 = 1;
+/// The device id the tintlab simulator writes. Its captures from before `fibre_diameter_mm`
+/// existed were rendered with a pencil beam at the fibre centre.
+pub const SIMULATOR_DEVICE_ID: &str = "simulated-contact-device";
+/// The paper's device's profile fibre, mm (section 5).
+pub const DEVICE_FIBRE_DIAMETER_MM: f64 = tintlab_optics::fibre::DEFAULT_FIBRE_DIAMETER_MM;
+/// Largest fibre diameter accepted, mm (a typo guard: the paper's is 1 mm).
+pub const MAX_FIBRE_DIAMETER_MM: f64 = 20.0;
 /// File names the importer looks for in a capture folder, in this order.
 pub const MANIFEST_NAMES: [&str; 2] = ["capture.toml", "capture.json"];
 
@@ -85,6 +92,11 @@ pub struct Geometry {
     /// Ignore the profile beyond this distance, mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_r_mm: Option<f64>,
+    /// Diameter of the profile fibre's core in contact with the sample, mm: the profile is the
+    /// pencil-beam profile convolved with this disk (issue 12). 0 = an ideal pencil beam
+    /// (simulated captures only). Absent: see [`ValidManifest::fibre_diameter_mm`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fibre_diameter_mm: Option<f64>,
     /// The ~1 cm^2 patch of the sample averaged for reflectance (paper section 5).
     pub sample_patch: Rect,
     /// The reflectance standards always in view (four in the paper), for LED drift.
@@ -189,6 +201,10 @@ pub struct ValidManifest {
     pub bands: BTreeMap<Band, BandCapture>,
     pub calibration_images: BTreeMap<Band, ImageSource>,
     pub calibration_reflectance: BTreeMap<Band, f64>,
+    /// The profile source, mm (0 = pencil beam), with the manifest's default applied.
+    pub fibre_diameter_mm: f64,
+    /// Why the diameter was not read from the manifest, when it was not.
+    pub fibre_note: Option<String>,
 }
 
 impl ValidManifest {
@@ -302,6 +318,30 @@ impl CaptureManifest {
                 )));
             }
         }
+        if let Some(d) = g.fibre_diameter_mm {
+            if !(d.is_finite() && (0.0..=MAX_FIBRE_DIAMETER_MM).contains(&d)) {
+                return Err(inv(format!(
+                    "geometry.fibre_diameter_mm = {d}; give the profile fibre's diameter in mm (the paper's device: {DEVICE_FIBRE_DIAMETER_MM} mm; 0 = pencil beam, at most {MAX_FIBRE_DIAMETER_MM} mm)"
+                )));
+            }
+        }
+        let (fibre_diameter_mm, fibre_note) = match g.fibre_diameter_mm {
+            Some(d) => (d, None),
+            // tintlab's simulator writes the field since it renders the fibre disk; before, it
+            // rendered a pencil beam and wrote no field.
+            None if self.device_id.as_deref() == Some(SIMULATOR_DEVICE_ID) => (
+                0.0,
+                Some(format!(
+                    "geometry.fibre_diameter_mm is absent and device_id is \"{SIMULATOR_DEVICE_ID}\": a capture of the tintlab simulator from before it modelled the fibre, taken as a pencil beam (0 mm)"
+                )),
+            ),
+            None => (
+                DEVICE_FIBRE_DIAMETER_MM,
+                Some(format!(
+                    "geometry.fibre_diameter_mm is absent: taken as the device's {DEVICE_FIBRE_DIAMETER_MM} mm fibre"
+                )),
+            ),
+        };
         if g.reference_patches.is_empty() {
             return Err(inv(
                 "geometry.reference_patches is empty; list the reflectance standards in view (the paper's device has four)".into(),
@@ -342,6 +382,8 @@ impl CaptureManifest {
             bands,
             calibration_images,
             calibration_reflectance,
+            fibre_diameter_mm,
+            fibre_note,
             manifest: self,
         })
     }
@@ -411,6 +453,7 @@ mod tests {
         let m = CaptureManifest::parse(CaptureManifest::example_toml(), false).unwrap();
         let v = m.validate(Path::new("capture.toml")).unwrap();
         assert_eq!(v.thickness_mm, Some(10.0));
+        assert_eq!((v.fibre_diameter_mm, v.fibre_note.is_none()), (1.0, true));
         assert!(matches!(
             v.bands[&Band::Blue].reflectance,
             ImageSource::Stack { .. }
@@ -448,6 +491,10 @@ mod tests {
             (
                 base.replace("mm_per_px", "mm_per_pixel"),
                 "unknown field `mm_per_pixel`",
+            ),
+            (
+                base.replace("fibre_diameter_mm = 1.0", "fibre_diameter_mm = -1.0"),
+                "geometry.fibre_diameter_mm = -1",
             ),
         ];
         for (text, want) in cases {

@@ -229,6 +229,12 @@ pub struct Provenance {
     pub source_files: Vec<SourceFile>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
+    /// Diameter of the fibre that lit the profile, mm (0 = a pencil beam at the fibre centre, as
+    /// simulators may use); the profile is the pencil-beam profile convolved with that disk.
+    /// Absent = not recorded (files from before issue 12, CSV imports): a fit then uses its
+    /// `--fibre-mm`, by default the device's 1 mm.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fibre_diameter_mm: Option<f64>,
 }
 
 /// A measured sample or target (architecture.md).
@@ -343,6 +349,23 @@ impl Measurement {
                 },
             );
         }
+        let mut provenance = raw.provenance;
+        // Imports of the tintlab simulator's captures from before it modelled the fibre (no
+        // recorded fibre, the simulator's device id): those profiles are a pencil beam's, as the
+        // manifest rule says (crate::manifest::ValidManifest::fibre_diameter_mm).
+        if provenance.fibre_diameter_mm.is_none()
+            && provenance.device_id.as_deref() == Some(crate::manifest::SIMULATOR_DEVICE_ID)
+            && provenance
+                .importer
+                .as_deref()
+                .is_some_and(|i| i.contains("capture import"))
+        {
+            provenance.fibre_diameter_mm = Some(0.0);
+            provenance.notes.push(format!(
+                "no fibre_diameter_mm recorded for a capture of \"{}\": a tintlab simulator capture from before it modelled the fibre, taken as a pencil beam (0 mm)",
+                crate::manifest::SIMULATOR_DEVICE_ID
+            ));
+        }
         let m = Measurement {
             format_version: version,
             name: raw.name,
@@ -350,7 +373,7 @@ impl Measurement {
             eta: raw.eta.unwrap_or(DEFAULT_ETA),
             reflectance_convention,
             bands,
-            provenance: raw.provenance,
+            provenance,
         };
         m.validate()?;
         Ok(m)
@@ -375,6 +398,15 @@ impl Measurement {
                 "eta = {}; a refractive index between 1 and 3 is expected (silicone: 1.41)",
                 self.eta
             )));
+        }
+        if let Some(d) = self.provenance.fibre_diameter_mm {
+            if !(d.is_finite() && (0.0..=crate::manifest::MAX_FIBRE_DIAMETER_MM).contains(&d)) {
+                return Err(MeasureError::Invalid(format!(
+                    "provenance.fibre_diameter_mm = {d}; give the profile fibre's diameter in mm (the device's: {} mm; 0 = pencil beam, at most {} mm), or leave it out",
+                    crate::manifest::DEVICE_FIBRE_DIAMETER_MM,
+                    crate::manifest::MAX_FIBRE_DIAMETER_MM
+                )));
+            }
         }
         let missing: Vec<&str> = BANDS
             .iter()

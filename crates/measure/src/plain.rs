@@ -449,6 +449,7 @@ pub fn import_profile_csv(path: &Path, opts: &PlainOptions) -> Result<Measuremen
             )),
             source_files,
             notes,
+            fibre_diameter_mm: None,
         },
     };
     m.validate().map_err(|e| e.in_file(path))?;

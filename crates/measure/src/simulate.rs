@@ -1,10 +1,18 @@
 //! The device simulator: renders the capture folder the paper's contact device (section 5)
 //! would give for a sample of known appearance, so every later stage gets realistic inputs.
 //!
-//! Input per band: the device reflectance rho (eq. 6 convention) and the radial profile R_d(r)
-//! of a pencil beam at normal incidence (from the Monte Carlo of `tintlab-optics`, see
-//! [`crate::simulate_mc`]). The fibre is treated as a point source at its centre: its 1 mm
-//! disk is not convolved yet.
+//! Input per band: the device reflectance rho (eq. 6 convention) and the radial profile of a
+//! normal-incidence source, either a pencil beam (R_d(r) of eq. 1; e.g. quantized diffusion,
+//! [`crate::simulate_qd`]) or already a disk of the device's fibre diameter (the Monte Carlo of
+//! `tintlab-optics` with its disk source, [`crate::simulate_mc`]).
+//!
+//! The device's profile source is a fibre of finite diameter (1 mm, [`DeviceSim::fibre_diameter_mm`])
+//! in contact with the sample (issue 12), so the profile the camera sees is the pencil-beam profile
+//! convolved with that disk: P(r) = 1/(pi a^2) int_disk R_d(|x - y|) dy. A pencil-beam input is
+//! convolved here with the ring weights of [`tintlab_optics::fibre::FibreSource`] (the same
+//! machinery the fitting side uses) on a radial grid finer than a pixel, and the pixels read
+//! that grid ([`seen_profile`]); a disk input is rendered as it is. The manifest records the
+//! diameter (`geometry.fibre_diameter_mm`; 0 = pencil beam).
 //!
 //! What is simulated: per band, a profile exposure stack (fibre side occluded up to the first
 //! usable point), a reflectance stack of the sample and one of the grey calibration target,
@@ -33,6 +41,7 @@ use crate::manifest::{
     BandCapture, Calibration, CaptureManifest, FrameSpec, Geometry, ImageSource, ScanDirection,
     ThicknessSpec, MANIFEST_VERSION,
 };
+use tintlab_optics::fibre::FibreSource;
 
 /// A radial profile table, interpolated log-linearly between positive entries (linearly next to
 /// zeros); its first value before its first radius. Beyond its last radius it is 0, or, with
@@ -96,6 +105,74 @@ impl RadialTable {
     }
 }
 
+/// Largest spacing of the radial grid a pencil-beam profile is convolved on, mm.
+const SEEN_STEP_MAX_MM: f64 = 0.02;
+
+/// The profile the device sees through a fibre disk of `fibre_diameter_mm` (> 0), from the
+/// pencil-beam profile `pencil`: P(r) = 2/(pi a^2) int R(rho) rho theta(r, rho) d rho (the ring
+/// weights of [`FibreSource`], see `tintlab_optics::fibre`), evaluated from `r_lo_mm` to
+/// `r_hi_mm` every `step_mm` and interpolated log-linearly in between. Beyond `r_hi_mm` it
+/// continues along the pencil profile's asymptote (the disk changes the scale of an
+/// exp(k r) / r tail, not its slope). At 0.02 mm steps the interpolation adds < 1e-4 relative
+/// beyond the fibre's edge (tests: against a direct 2-D quadrature over the disk).
+pub fn seen_profile(
+    pencil: &RadialTable,
+    fibre_diameter_mm: f64,
+    r_lo_mm: f64,
+    r_hi_mm: f64,
+    step_mm: f64,
+) -> Result<RadialTable> {
+    let grid_ok = r_lo_mm.is_finite()
+        && r_lo_mm >= 0.0
+        && r_hi_mm.is_finite()
+        && r_hi_mm > r_lo_mm
+        && step_mm.is_finite()
+        && step_mm > 0.0;
+    if !grid_ok {
+        return Err(MeasureError::Invalid(format!(
+            "the fibre convolution needs 0 <= r_lo < r_hi and a positive step (got {r_lo_mm} mm to {r_hi_mm} mm every {step_mm} mm)"
+        )));
+    }
+    let n = ((r_hi_mm - r_lo_mm) / step_mm).ceil() as usize + 1;
+    if n > 2_000_000 {
+        return Err(MeasureError::Invalid(format!(
+            "the fibre convolution grid would have {n} radii; use a coarser step"
+        )));
+    }
+    let r: Vec<f64> = (0..n).map(|i| r_lo_mm + step_mm * i as f64).collect();
+    let fibre = FibreSource::new(fibre_diameter_mm, &r)
+        .map_err(|e| MeasureError::Invalid(format!("device fibre: {e}")))?;
+    let value = fibre.convolve(|rho| pencil.eval(rho));
+    let mut t = RadialTable::new(r, value)?;
+    t.tail_slope_per_mm = pencil.tail_slope_per_mm;
+    Ok(t)
+}
+
+fn same_diameter(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0)
+}
+
+fn check_diameter(what: &str, d: f64) -> Result<()> {
+    if d.is_finite() && (0.0..=crate::manifest::MAX_FIBRE_DIAMETER_MM).contains(&d) {
+        Ok(())
+    } else {
+        Err(MeasureError::Invalid(format!(
+            "{what} = {d} mm; give a diameter in mm (the device's: {} mm; 0 = pencil beam, at most {} mm)",
+            crate::manifest::DEVICE_FIBRE_DIAMETER_MM,
+            crate::manifest::MAX_FIBRE_DIAMETER_MM
+        )))
+    }
+}
+
+/// How a sample's profiles become the device's, for one capture.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Rendering {
+    /// The profiles are already for the device's source.
+    AsIs,
+    /// Pencil-beam profiles convolved with the fibre disk.
+    Convolve,
+}
+
 /// What one band of the simulated sample looks like.
 #[derive(Debug, Clone, Serialize)]
 pub struct BandTruth {
@@ -119,6 +196,10 @@ pub struct SampleTruth {
     pub thickness_mm: Option<f64>,
     pub eta: f64,
     pub bands: BTreeMap<Band, BandTruth>,
+    /// The source the band profiles are for: 0 = a pencil beam (R_d of eq. 1, convolved with
+    /// the device's fibre when rendered), > 0 = a disk of this diameter, mm (rendered as it is;
+    /// it must then be the device's fibre).
+    pub profile_source_diameter_mm: f64,
     /// How the truth was made (e.g. the Monte Carlo settings).
     pub source: String,
 }
@@ -135,6 +216,8 @@ pub struct DeviceSim {
     pub calibration_reflectance: [f64; 5],
     /// Relative illumination change across the image width (the 45-degree light falls off).
     pub illumination_gradient: f64,
+    /// Diameter of the profile fibre in contact with the sample, mm (0 = an ideal pencil beam).
+    pub fibre_diameter_mm: f64,
 }
 
 impl DeviceSim {
@@ -172,6 +255,8 @@ impl DeviceSim {
                 scan_direction: ScanDirection::PlusX,
                 first_usable_mm: 0.9,
                 max_r_mm: None,
+                // Written at render time from `fibre_diameter_mm`.
+                fibre_diameter_mm: None,
                 sample_patch: Rect {
                     x: (width - side) / 2,
                     y: (height - side) / 2,
@@ -191,6 +276,7 @@ impl DeviceSim {
             reference_reflectance: 0.9,
             calibration_reflectance: [0.5; 5],
             illumination_gradient: 0.1,
+            fibre_diameter_mm: crate::manifest::DEVICE_FIBRE_DIAMETER_MM,
         })
     }
 }
@@ -265,6 +351,9 @@ impl SimOptions {
 #[derive(Debug, Clone, Serialize)]
 pub struct SimRecord {
     pub sample: SampleTruth,
+    /// The device's profile fibre, mm (0 = pencil beam), and how its profile was rendered.
+    pub fibre_diameter_mm: f64,
+    pub profile_rendering: String,
     /// Sample-capture LED intensity relative to the calibration capture, per band.
     pub led_drift: BTreeMap<Band, f64>,
     pub seed: u64,
@@ -386,10 +475,29 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
             "a stack needs at least one frame and an exposure ratio >= 1".into(),
         ));
     }
-    std::fs::create_dir_all(out.join("calibration")).map_err(|e| MeasureError::io(out, e))?;
     let d = &opts.device;
+    check_diameter("the device's fibre_diameter_mm", d.fibre_diameter_mm)?;
+    check_diameter(
+        "the sample's profile_source_diameter_mm",
+        sample.profile_source_diameter_mm,
+    )?;
+    let rendering = if same_diameter(sample.profile_source_diameter_mm, d.fibre_diameter_mm) {
+        Rendering::AsIs
+    } else if sample.profile_source_diameter_mm == 0.0 {
+        Rendering::Convolve
+    } else {
+        return Err(MeasureError::Invalid(format!(
+            "the sample's profiles are for a {} mm disk source but the device's fibre is {} mm; simulate the sample with the device's fibre (or a pencil beam, which the simulator convolves)",
+            sample.profile_source_diameter_mm, d.fibre_diameter_mm
+        )));
+    };
+    std::fs::create_dir_all(out.join("calibration")).map_err(|e| MeasureError::io(out, e))?;
     let g = &d.geometry;
     let (w, h) = (d.width_px, d.height_px);
+    // The convolution grid: from the first usable point to the farthest pixel, finer than a pixel.
+    let step_mm = g.mm_per_px.min(SEEN_STEP_MAX_MM);
+    let r_lo_mm = (g.first_usable_mm - step_mm).max(0.0);
+    let r_hi_mm = (w as f64).hypot(h as f64) * g.mm_per_px + step_mm;
     let camera = CameraSettings {
         black_level_dn: opts.camera.black_level_dn,
         saturation_dn: 65535.0,
@@ -440,7 +548,21 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
             // Profile: the housing hides everything closer to the fibre than the first usable
             // point along the scan direction, and the fibre's own side.
             let [fx, fy] = g.fibre_px;
-            let r_first = truth.profile.eval(g.first_usable_mm).max(1e-300);
+            let convolved;
+            let seen = match rendering {
+                Rendering::AsIs => &truth.profile,
+                Rendering::Convolve => {
+                    convolved = seen_profile(
+                        &truth.profile,
+                        d.fibre_diameter_mm,
+                        r_lo_mm,
+                        r_hi_mm,
+                        step_mm,
+                    )?;
+                    &convolved
+                }
+            };
+            let r_first = seen.eval(g.first_usable_mm).max(1e-300);
             let mut prof_rate = vec![0.0; w * h];
             for y in 0..h {
                 for x in 0..w {
@@ -450,7 +572,7 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
                     }
                     let dy = y as f64 - fy;
                     let r = (dx * dx + dy * dy).sqrt() * g.mm_per_px;
-                    prof_rate[y * w + x] = i_prof * truth.profile.eval(r) / r_first;
+                    prof_rate[y * w + x] = i_prof * seen.eval(r) / r_first;
                 }
             }
             let cam = &opts.camera;
@@ -534,7 +656,10 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
         operator: Some("tintlab device simulator".into()),
         device_id: Some("simulated-contact-device".into()),
         camera,
-        geometry: g.clone(),
+        geometry: Geometry {
+            fibre_diameter_mm: Some(d.fibre_diameter_mm),
+            ..g.clone()
+        },
         calibration: Calibration {
             id: Some(format!("simulated-calibration-seed-{}", opts.seed)),
             target_reflectance: BANDS
@@ -550,12 +675,25 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
     let header = "# Capture rendered by the tintlab device simulator (tintlab simulate capture).\n# truth.json beside this file holds what was simulated.\n";
     let mpath = out.join("capture.toml");
     std::fs::write(&mpath, format!("{header}{text}")).map_err(|e| MeasureError::io(&mpath, e))?;
+    let profile_rendering = match (rendering, d.fibre_diameter_mm > 0.0) {
+        (_, false) => "pencil beam at the fibre centre (no disk)".to_string(),
+        (Rendering::AsIs, true) => format!(
+            "the sample's profiles are already for the {} mm disk source (rendered as they are)",
+            d.fibre_diameter_mm
+        ),
+        (Rendering::Convolve, true) => format!(
+            "pencil-beam profiles convolved with the {} mm fibre disk (ring weights, {step_mm} mm grid)",
+            d.fibre_diameter_mm
+        ),
+    };
     let record = SimRecord {
         sample: sample.clone(),
+        fibre_diameter_mm: d.fibre_diameter_mm,
+        profile_rendering,
         led_drift: drifts,
         seed: opts.seed,
         noise_scale: opts.camera.noise_scale,
-        note: "profile source treated as a pencil beam at the fibre centre (the 1 mm fibre disk is not convolved)".into(),
+        note: "the profile is what the device sees through its fibre (geometry.fibre_diameter_mm in capture.toml)".into(),
     };
     let tpath = out.join("truth.json");
     std::fs::write(

@@ -1,7 +1,13 @@
 //! The simulator's ground truth from the Monte Carlo of `tintlab-optics`: per band, the device
-//! reflectance rho (eq. 6) from the 45-degree source and the radial profile R_d(r) from a normal
-//! pencil beam (the fibre in contact, treated as a point at its centre; the 1 mm fibre disk is
-//! not convolved yet).
+//! reflectance rho (eq. 6) from the 45-degree source and the radial profile from the normal
+//! source of the device's fibre in contact (issue 12).
+//!
+//! The fibre is simulated as what it is, a disk source: photon packets enter uniformly over a
+//! disk of `fibre_diameter_mm` (the Monte Carlo's `source_disk_diameter_mm`) and the profile is
+//! tallied about its centre. This costs nothing over the pencil beam and, unlike convolving a
+//! binned pencil profile, involves neither the ring-weight quadrature the fitting side uses nor a
+//! smoothed table near the source, so a capture fitted through the fitter's fibre model is an
+//! independent check of that model. `fibre_diameter_mm = 0` gives the pencil beam.
 
 use std::collections::BTreeMap;
 
@@ -24,6 +30,9 @@ pub struct McSettings {
     pub dr_mm: f64,
     pub r_max_mm: f64,
     pub seed: u64,
+    /// Diameter of the disk the profile run's photons enter through, mm (the device's fibre,
+    /// 1 mm; 0 = pencil beam).
+    pub fibre_diameter_mm: f64,
 }
 
 impl Default for McSettings {
@@ -34,6 +43,7 @@ impl Default for McSettings {
             dr_mm: 0.05,
             r_max_mm: 25.0,
             seed: 1,
+            fibre_diameter_mm: crate::manifest::DEVICE_FIBRE_DIAMETER_MM,
         }
     }
 }
@@ -60,6 +70,16 @@ pub fn sample_from_monte_carlo(
             )));
         }
     }
+    if !(mc.fibre_diameter_mm.is_finite()
+        && (0.0..=crate::manifest::MAX_FIBRE_DIAMETER_MM).contains(&mc.fibre_diameter_mm))
+    {
+        return Err(MeasureError::Invalid(format!(
+            "fibre diameter {} mm: give the fibre's diameter in mm (the device's: {} mm; 0 = pencil beam, at most {} mm)",
+            mc.fibre_diameter_mm,
+            crate::manifest::DEVICE_FIBRE_DIAMETER_MM,
+            crate::manifest::MAX_FIBRE_DIAMETER_MM
+        )));
+    }
     if mc.profile_photons == 0 || mc.device_photons == 0 {
         return Err(MeasureError::Invalid(
             "photons = 0: simulate at least one photon packet per run".into(),
@@ -82,6 +102,7 @@ pub fn sample_from_monte_carlo(
             dr_mm: mc.dr_mm,
             r_max_mm: mc.r_max_mm,
         });
+        s.source_disk_diameter_mm = (mc.fibre_diameter_mm > 0.0).then_some(mc.fibre_diameter_mm);
         let prof = simulate(&slab, Source::NormalPencil, &s)?;
         let dev = simulate(
             &slab,
@@ -116,10 +137,16 @@ pub fn sample_from_monte_carlo(
         thickness_mm,
         eta,
         bands,
+        profile_source_diameter_mm: mc.fibre_diameter_mm,
         source: format!(
-            "tintlab-optics Monte Carlo (simulator version {}): profile {} photons/band (normal pencil beam, dr {} mm, bins merged to 2 % standard error, tail extended along its asymptote), device rho {} photons/band, seed {}",
+            "tintlab-optics Monte Carlo (simulator version {}): profile {} photons/band ({}, dr {} mm, bins merged to 2 % standard error, tail extended along its asymptote), device rho {} photons/band, seed {}",
             tintlab_optics::monte_carlo::SIMULATOR_VERSION,
             mc.profile_photons,
+            if mc.fibre_diameter_mm > 0.0 {
+                format!("normal incidence through a {} mm fibre disk", mc.fibre_diameter_mm)
+            } else {
+                "normal pencil beam".to_string()
+            },
             mc.dr_mm,
             mc.device_photons,
             mc.seed

@@ -33,6 +33,7 @@ fn sample() -> SampleTruth {
                 )
             })
             .collect(),
+        profile_source_diameter_mm: 0.0,
         source: "test reference profile".into(),
     }
 }

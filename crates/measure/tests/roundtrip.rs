@@ -25,6 +25,7 @@ fn truth(name: &str, p: &[BandParams; 5], thickness: Option<f64>, seed: u64) -> 
         dr_mm: 0.05,
         r_max_mm: 18.0,
         seed,
+        fibre_diameter_mm: 1.0,
     };
     sample_from_monte_carlo(name, p, thickness, 1.41, &mc).unwrap()
 }

@@ -463,6 +463,15 @@ fn cell_log_profile(mean: &[f64], se: &[f64], r: &[f64], h: f64) -> (Vec<f64>, V
             g[k] = g[last] + slope * (r[k] - r[last]);
         }
     }
+    // Monte Carlo noise (2-10 % per entry in the tails, strongly correlated between albedo rows
+    // because the build reuses seeds) makes ln R wiggle from node to node. Scaled by sigma_t the
+    // wiggles slide over a measurement's radii, and eq. 9's distance gets a local minimum at
+    // every alignment: a single-sample fit stalls there (a' 0.995 semi-infinite stopped at
+    // sigma_t 1.47 /mm instead of 1). Smooth ln R within the noise first.
+    let weights: Vec<f64> = (0..n)
+        .map(|k| 1.0 / rel[k].max(SMOOTHING_MIN_RELATIVE_SE).powi(2))
+        .collect();
+    let g = smooth_log_profile(&g, &weights, h.exp(), SMOOTHING_LAMBDA);
     // Annulus means -> point values.
     let point: Vec<f64> = (0..n)
         .map(|k| {
@@ -474,6 +483,85 @@ fn cell_log_profile(mean: &[f64], se: &[f64], r: &[f64], h: f64) -> (Vec<f64>, V
         })
         .collect();
     (point, rel)
+}
+
+/// Smoothing strength: lambda of [`smooth_log_profile`] relative to the median weight. At 1 the
+/// smoother halves white noise and moves the shipped table's entries by 0.9 of their standard
+/// errors on average (0.81 in z^2: noise only), where 3 already moves them by 1.03 (bias); it
+/// is enough to make eq. 9's distance smooth in sigma_t (`tests::smoothing_*`, the fit crate's
+/// `mc_sample_fit`).
+const SMOOTHING_LAMBDA: f64 = 1.0;
+/// Relative SE floor of the smoothing weights (no entry is trusted beyond 0.5 %).
+const SMOOTHING_MIN_RELATIVE_SE: f64 = 0.005;
+
+/// Penalised least squares (a Whittaker smoother) of a log-profile g_k on the geometric radii
+/// r_k = r_min q^k: minimise
+///   sum_k w_k (s_k - g_k)^2 + lambda_rel median(w) sum_k (P s)_k^2,
+///   (P s)_k = s_{k+3} - (2 + q) s_{k+2} + (1 + 2q) s_{k+1} - q s_k,
+/// the difference operator (E - 1)^2 (E - q) that annihilates 1, ln r and r: the near field's
+/// power laws c - p ln r and the far field's exponential fall-off -k r - p ln r pass unchanged,
+/// only departures from that form on the scale of a few nodes are damped. The normal equations
+/// are banded (half-bandwidth 3) and positive definite once three weights are positive (a
+/// combination c0 + c1 k + c2 q^k has at most two zeros): a banded Cholesky solves them.
+pub(crate) fn smooth_log_profile(g: &[f64], w: &[f64], q: f64, lambda_rel: f64) -> Vec<f64> {
+    let n = g.len();
+    const B: usize = 3;
+    if n < B + 2 || w.iter().filter(|x| **x > 0.0).count() < B {
+        return g.to_vec();
+    }
+    let mut positive: Vec<f64> = w.iter().copied().filter(|x| *x > 0.0).collect();
+    positive.sort_by(|a, b| a.total_cmp(b));
+    let lambda = lambda_rel * positive[positive.len() / 2];
+    let p = [-q, 1.0 + 2.0 * q, -(2.0 + q), 1.0];
+    // a[i][d] = A[i][i - d] for d = 0..=B (lower band of A = W + lambda P^T P).
+    let mut a = vec![[0.0f64; B + 1]; n];
+    for (i, row) in a.iter_mut().enumerate() {
+        row[0] = w[i];
+    }
+    for k in 0..n - B {
+        for u in 0..=B {
+            for v in 0..=u {
+                a[k + u][u - v] += lambda * p[u] * p[v];
+            }
+        }
+    }
+    // Banded Cholesky A = L L^T, L stored like a.
+    let mut l = vec![[0.0f64; B + 1]; n];
+    for i in 0..n {
+        for d in (0..=B.min(i)).rev() {
+            let j = i - d;
+            let mut sum = a[i][d];
+            for m in j.saturating_sub(B).max(i.saturating_sub(B))..j {
+                sum -= l[i][i - m] * l[j][j - m];
+            }
+            if d == 0 {
+                if !(sum > 0.0) {
+                    return g.to_vec();
+                }
+                l[i][0] = sum.sqrt();
+            } else {
+                l[i][d] = sum / l[j][0];
+            }
+        }
+    }
+    // Solve L z = W g, then L^T s = z.
+    let mut z = vec![0.0; n];
+    for i in 0..n {
+        let mut sum = w[i] * g[i];
+        for d in 1..=B.min(i) {
+            sum -= l[i][d] * z[i - d];
+        }
+        z[i] = sum / l[i][0];
+    }
+    let mut s = vec![0.0; n];
+    for i in (0..n).rev() {
+        let mut sum = z[i];
+        for d in 1..=B.min(n - 1 - i) {
+            sum -= l[i + d][d] * s[i + d];
+        }
+        s[i] = sum / l[i][0];
+    }
+    s
 }
 
 /// A / f(r_k) for an annulus [r_k e^-h/2, r_k e^h/2] over which ln f has slope `s` and
@@ -661,6 +749,197 @@ mod tests {
                 "s {s} c {c}: {f} vs {exact}"
             );
         }
+    }
+
+    fn table_radii() -> (Vec<f64>, f64) {
+        let radii = LogRadii::default();
+        (radii.radii_mfp(), radii.ln_step().exp())
+    }
+
+    #[test]
+    fn smoothing_keeps_power_laws_and_exponential_tails_exactly() {
+        // c0 + c1 ln r + c2 r is the smoother's null space: returned unchanged for any weights.
+        let (r, q) = table_radii();
+        let g: Vec<f64> = r.iter().map(|r| 2.0 - 1.5 * r.ln() - 0.7 * r).collect();
+        let w: Vec<f64> = (0..r.len())
+            .map(|k| {
+                if k % 5 == 3 {
+                    1.0
+                } else {
+                    400.0 + 37.0 * (k % 7) as f64
+                }
+            })
+            .collect();
+        let s = smooth_log_profile(&g, &w, q, SMOOTHING_LAMBDA);
+        for k in 0..r.len() {
+            assert!(
+                (s[k] - g[k]).abs() < 1e-8 * (1.0 + g[k].abs()),
+                "k {k}: {} vs {}",
+                s[k],
+                g[k]
+            );
+        }
+    }
+
+    #[test]
+    fn smoothing_removes_noise_but_not_the_shape() {
+        use rand::{RngExt, SeedableRng};
+        // Realistic shapes: quantized diffusion of a bright thick and a dark thin slab (their
+        // near-to-far-field transitions are the curvature the smoother must keep), and a
+        // single-scattering-like steep profile; 3 % and 8 % log-normal noise.
+        let (r, q) = table_radii();
+        let shapes: Vec<(&str, Vec<f64>)> = [(0.995, None), (0.75, Some(3.0)), (0.3, Some(0.5))]
+            .iter()
+            .map(|&(a, d)| {
+                let qd = crate::QuantizedDiffusion::new(crate::QdParams {
+                    albedo: a,
+                    sigma_t_per_mm: 1.0,
+                    thickness_mm: d,
+                    eta: 1.41,
+                })
+                .unwrap();
+                (
+                    a,
+                    r.iter().map(|&x| qd.profile(x).ln()).collect::<Vec<f64>>(),
+                )
+            })
+            .map(|(a, g)| {
+                (
+                    if a > 0.9 {
+                        "bright"
+                    } else if a > 0.5 {
+                        "dark thin"
+                    } else {
+                        "very dark"
+                    },
+                    g,
+                )
+            })
+            .collect();
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        for (name, truth) in &shapes {
+            assert!(truth.iter().all(|v| v.is_finite()), "{name}");
+            for &sigma in &[0.03, 0.08] {
+                let mut raw_sq = 0.0;
+                let mut smooth_sq = 0.0;
+                let mut worst: f64 = 0.0;
+                for _trial in 0..20 {
+                    let noisy: Vec<f64> = truth
+                        .iter()
+                        .map(|v| {
+                            let (u1, u2): (f64, f64) =
+                                (rng.random::<f64>().max(1e-300), rng.random());
+                            v + sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+                        })
+                        .collect();
+                    let w = vec![1.0 / (sigma * sigma); r.len()];
+                    let s = smooth_log_profile(&noisy, &w, q, SMOOTHING_LAMBDA);
+                    for k in 0..r.len() {
+                        raw_sq += (noisy[k] - truth[k]).powi(2);
+                        smooth_sq += (s[k] - truth[k]).powi(2);
+                        worst = worst.max((s[k] - truth[k]).abs());
+                    }
+                }
+                let m = (20 * r.len()) as f64;
+                let (raw, smooth) = ((raw_sq / m).sqrt(), (smooth_sq / m).sqrt());
+                // The noise shrinks by more than half, and no point moves further from the
+                // truth than 2 sigma (which the raw noise exceeds at 5 % of the nodes).
+                // Without noise the shape itself is kept: the bias, worst in QD's flat near
+                // field at the first nodes (the table's own near field is a power law, in the
+                // smoother's null space), stays well below the noise, and beyond 0.1 mfp far
+                // below it.
+                let w = vec![1.0 / (sigma * sigma); r.len()];
+                let s = smooth_log_profile(truth, &w, q, SMOOTHING_LAMBDA);
+                let bias = |from: f64| {
+                    (0..r.len())
+                        .filter(|&k| r[k] >= from)
+                        .map(|k| (s[k] - truth[k]).abs())
+                        .fold(0.0, f64::max)
+                };
+                let (bias_all, bias_far) = (bias(0.0), bias(0.1));
+                eprintln!(
+                    "{name}, noise {sigma}: rms {smooth:.4} (raw {raw:.4}), worst {worst:.4}, \
+                     bias {bias_all:.2e} (beyond 0.1 mfp {bias_far:.2e})"
+                );
+                // The noise shrinks by 40 % or more (the ends, extrapolated by the smoother's
+                // null space, keep more of it).
+                assert!(
+                    smooth < 0.6 * raw,
+                    "{name}, {sigma}: rms {smooth} vs raw {raw}"
+                );
+                assert!(bias_all < 0.35 * sigma, "{name}, {sigma}: bias {bias_all}");
+                assert!(bias_far < 0.1 * sigma, "{name}, {sigma}: bias {bias_far}");
+            }
+        }
+    }
+
+    #[test]
+    fn smoothing_the_shipped_table_stays_within_its_noise() {
+        // Every cell of the shipped table: the smoothed log-profile departs from the stored
+        // entries by about their standard errors (mean z^2 ~ 1 - dof/n if only noise is taken
+        // out; a biased smoother would give z^2 >> 1 in cells with small errors), and the
+        // node-to-node wiggle (rms second difference) drops.
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../data/tables/reflectance_tables.json");
+        let t = crate::reflectance_table::ReflectanceTables::load(&path).unwrap();
+        let p = t.profiles().unwrap();
+        let h = p.radii.ln_step();
+        let (mut worst, mut worst_at) = (0.0f64, (0, 0));
+        const WORST_MIN_ALBEDO: f64 = 0.5;
+        let (mut sum_z2, mut cells) = (0.0, 0usize);
+        let (mut wiggle_raw, mut wiggle_smooth) = (0.0, 0.0);
+        for i in 1..t.grid.n_albedo {
+            for j in 0..t.grid.n_tau {
+                let mean = &p.annulus_mean_per_mfp2[i][j];
+                let se = &p.std_error_per_mfp2[i][j];
+                let ok: Vec<usize> = (0..mean.len())
+                    .filter(|&k| mean[k] > 0.0 && se[k] <= SIGNAL_MAX_RELATIVE_SE * mean[k])
+                    .collect();
+                if ok.len() < 8 {
+                    continue;
+                }
+                let g: Vec<f64> = mean.iter().map(|m| m.max(1e-300).ln()).collect();
+                let w: Vec<f64> = (0..mean.len())
+                    .map(|k| {
+                        if ok.contains(&k) {
+                            1.0 / (se[k] / mean[k]).max(SMOOTHING_MIN_RELATIVE_SE).powi(2)
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect();
+                let s = smooth_log_profile(&g, &w, h.exp(), SMOOTHING_LAMBDA);
+                let z2 = ok
+                    .iter()
+                    .map(|&k| w[k] * (s[k] - g[k]).powi(2))
+                    .sum::<f64>()
+                    / ok.len() as f64;
+                sum_z2 += z2;
+                cells += 1;
+                if z2 > worst && t.grid.albedo[i] >= WORST_MIN_ALBEDO {
+                    worst = z2;
+                    worst_at = (i, j);
+                }
+                for win in ok.windows(3).filter(|w| w[2] - w[0] == 2) {
+                    let d2 = |v: &[f64]| v[win[2]] - 2.0 * v[win[1]] + v[win[0]];
+                    wiggle_raw += d2(&g).powi(2);
+                    wiggle_smooth += d2(&s).powi(2);
+                }
+            }
+        }
+        eprintln!(
+            "{cells} cells: mean z^2 {:.3}, worst {worst:.3} at {worst_at:?}, wiggle {:.3e} -> {:.3e}",
+            sum_z2 / cells as f64,
+            wiggle_raw,
+            wiggle_smooth
+        );
+        assert!(
+            sum_z2 / cells as f64 <= 1.0,
+            "mean z^2 {}",
+            sum_z2 / cells as f64
+        );
+        assert!(worst < 3.0, "cell {worst_at:?}: mean z^2 {worst}");
+        assert!(wiggle_smooth < 0.2 * wiggle_raw);
     }
 
     #[test]

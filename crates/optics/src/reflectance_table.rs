@@ -32,7 +32,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::OpticsError;
 use crate::profile_table::ProfileTable;
-pub use build::{build, check, BuildSpec, CheckReport, CheckSample};
+pub use build::{
+    build, check, rebuild_convention, BuildSpec, CheckReport, CheckSample, FineRegion,
+};
 
 /// The `format` field of a table file.
 pub const FORMAT_NAME: &str = "tintlab-reflectance-tables";
@@ -203,6 +205,27 @@ pub struct BuildInfo {
     pub seconds: f64,
     /// When the build ran (UTC, as given by the caller), if known.
     pub created: Option<String>,
+    /// The region built to a lower standard error, if any (absent in older files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fine: Option<FineRegion>,
+    /// What a partial rebuild kept from its base file (absent for full builds).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub kept_from_base: Option<KeptFromBase>,
+}
+
+/// The part of a table file a partial rebuild ([`rebuild_convention`]) copied from its base.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KeptFromBase {
+    /// Conventions copied unchanged.
+    pub conventions: Vec<Convention>,
+    /// Whether the radial profiles were copied.
+    pub profiles: bool,
+    /// Cells of the rebuilt convention outside the fine region copied from the base (identical
+    /// to a re-simulation: same simulator, seed and stopping rule).
+    #[serde(default)]
+    pub reused_cells: usize,
+    /// The base file's own build record.
+    pub base_build: Box<BuildInfo>,
 }
 
 /// Indices of refraction the tables were simulated with.

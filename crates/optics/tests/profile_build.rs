@@ -73,12 +73,13 @@ fn slices_pass_through_the_nodes_and_scale_with_sigma_t() {
                 if rel.is_nan() || rel >= 0.1 {
                     continue;
                 }
-                // The point value at a node differs from the annulus mean only by the
-                // finite-annulus correction (< 6 % for slopes down to -10 in log-log).
+                // The point value at a node differs from the annulus mean by the
+                // finite-annulus correction (< 6 % for slopes down to -10 in log-log) and by
+                // the smoothing of the Monte Carlo noise (within the entry's errors).
                 let v = s.value_per_mfp2(r[k]);
                 assert!(
-                    (v / mean - 1.0).abs() < 0.06,
-                    "albedo {a} tau {tau} r {}: {v} vs annulus mean {mean}",
+                    (v / mean - 1.0).abs() < 0.06 + 3.0 * rel,
+                    "albedo {a} tau {tau} r {} (rel SE {rel}): {v} vs annulus mean {mean}",
                     r[k]
                 );
                 let sigma = 3.7;

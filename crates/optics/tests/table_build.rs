@@ -182,3 +182,116 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn rebuilding_one_convention_keeps_the_rest_and_meets_the_fine_region_target() {
+    use tintlab_optics::reflectance_table::{rebuild_convention, FineRegion};
+    let base = small();
+    let fine = FineRegion {
+        albedo_min: 0.5,
+        albedo_max: 1.0,
+        tau_min: 0.5,
+        tau_max: 5.0,
+        target_relative_se: 0.005,
+    };
+    let spec = BuildSpec {
+        n_albedo: 6,
+        albedo_max: 0.999,
+        n_tau: 5,
+        tau_min: 0.1,
+        tau_max_finite: 10.0,
+        target_relative_se: 0.02,
+        batch_photons: 512,
+        seed: 99,
+        fine: Some(fine),
+        ..BuildSpec::default()
+    };
+    let t = rebuild_convention(base, Convention::Device45_0, &spec, None, &|_, _| {}).unwrap();
+    // The other convention and the profiles are the base's, untouched.
+    assert_eq!(
+        t.table(Convention::NormalDiffuseSce),
+        base.table(Convention::NormalDiffuseSce)
+    );
+    let (a, tau, r) = (0.9, 1.0, 0.5);
+    assert_eq!(
+        t.profiles().unwrap().value_per_mfp2(a, tau, r).unwrap(),
+        base.profiles().unwrap().value_per_mfp2(a, tau, r).unwrap()
+    );
+    let kept = t.build.kept_from_base.as_ref().unwrap();
+    assert_eq!(kept.conventions, vec![Convention::NormalDiffuseSce]);
+    assert!(kept.profiles);
+    assert_eq!(t.build.fine, Some(fine));
+    // The rebuilt one is new (another seed), and each cell met its own region's target.
+    let (new, old) = (
+        t.table(Convention::Device45_0),
+        base.table(Convention::Device45_0),
+    );
+    assert_ne!(new, old);
+    let cap = t.build.max_batches * t.build.batch_photons;
+    let mut inside = 0;
+    for i in 0..6 {
+        for j in 0..5 {
+            let albedo = t.grid.albedo[i];
+            let tau_j = t.grid.optical_thickness[j].unwrap_or(f64::INFINITY);
+            let is_fine = albedo >= 0.5 && (0.5..=5.0).contains(&tau_j);
+            let (rel, floor) = if is_fine {
+                inside += 1;
+                (0.005, t.build.absolute_se_floor * 0.005 / 0.02)
+            } else {
+                (0.02, t.build.absolute_se_floor)
+            };
+            let (v, se) = (new.reflectance[i][j], new.std_error[i][j]);
+            assert!(
+                se <= (rel * v).max(floor) || new.photons[i][j] >= cap,
+                "cell {i},{j} (fine {is_fine}): {v} +- {se}"
+            );
+            // Same physics as the base, within the two builds' noise.
+            let d = (v - old.reflectance[i][j]).abs();
+            assert!(
+                d <= 5.0 * se.hypot(old.std_error[i][j]) + 1e-9,
+                "cell {i},{j}: {v} vs {}",
+                old.reflectance[i][j]
+            );
+        }
+    }
+    assert!(inside >= 4, "the test region must hold cells: {inside}");
+    // The file round trip keeps the new metadata; an older file without it still loads.
+    let back = ReflectanceTables::from_json(&t.to_json()).unwrap();
+    assert_eq!(back.build, t.build);
+    assert!(ReflectanceTables::from_json(&base.to_json())
+        .unwrap()
+        .build
+        .kept_from_base
+        .is_none());
+    // With the base's own seed and stopping rule, the cells outside the fine region are copied,
+    // and the result is exactly what a full build with the same fine region simulates.
+    let same = BuildSpec {
+        seed: BuildSpec::default().seed,
+        ..spec.clone()
+    };
+    let reusing =
+        rebuild_convention(base, Convention::Device45_0, &same, None, &|_, _| {}).unwrap();
+    let kept = reusing.build.kept_from_base.as_ref().unwrap();
+    assert_eq!(kept.reused_cells, 6 * 5 - inside);
+    let full = build(&same, None, &|_, _| {}).unwrap();
+    assert_eq!(
+        reusing.table(Convention::Device45_0),
+        full.table(Convention::Device45_0)
+    );
+    // A grid that differs from the base's, or a fine region coarser than the rest, is refused.
+    let other_grid = BuildSpec {
+        n_albedo: 7,
+        ..spec.clone()
+    };
+    let e = rebuild_convention(base, Convention::Device45_0, &other_grid, None, &|_, _| {})
+        .unwrap_err();
+    assert!(e.to_string().contains("grid"), "{e}");
+    let coarse = BuildSpec {
+        fine: Some(FineRegion {
+            target_relative_se: 0.05,
+            ..fine
+        }),
+        ..spec
+    };
+    assert!(build(&coarse, None, &|_, _| {}).is_err());
+}

@@ -1,7 +1,8 @@
 //! `db check`: the database agrees with itself. SQLite's own integrity and foreign-key checks,
 //! then the mass accounting: each container's mass is the sum of its ledger, its per-material
 //! masses are the sums of their ledger lines and add up to its mass, every transfer moves as much
-//! out of its source as into its target, and each weighing chain moved what its last row says.
+//! out of its source as into its target, and each weighing chain moved what its last row says;
+//! and every bench decision is placed after a weighing of its own plan.
 
 use rusqlite::Connection;
 use serde::Serialize;
@@ -217,6 +218,20 @@ pub(crate) fn check(conn: &Connection) -> Result<CheckReport> {
                 );
             }
         }
+    }
+
+    // A bench decision is replayed after the weighing it names: that weighing must be its plan's.
+    let misplaced: Vec<(i64, i64, i64)> = rows(
+        conn,
+        "SELECT d.id, d.plan_id, w.id FROM bench_decisions d JOIN weighings w ON w.id = d.after_weighing_id \
+         WHERE w.plan_id IS NOT d.plan_id ORDER BY d.id",
+        |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+    )?;
+    for (id, plan, w) in misplaced {
+        p(
+            format!("bench decision {id}"),
+            format!("it is placed after weighing {w}, which is not a weighing of its plan {plan}"),
+        );
     }
 
     let containers_checked: i64 =

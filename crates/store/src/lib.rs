@@ -1,7 +1,8 @@
 //! tintlab-store: the lab's memory in one SQLite file. Materials and their lots, every physical
 //! container (master batches, dilutions, base stock, final mixes, cured samples) with its mass,
 //! its composition computed from what went in, and its lineage; the append-only log of confirmed
-//! weighings; the planner's plans and the bench's progress through them; samples, measurements,
+//! weighings; the planner's plans, the bench's progress through them and its decisions on
+//! re-optimisation proposals; samples, measurements,
 //! pigment sets and recipes as JSON in the shared formats.
 //!
 //! Every write is one transaction (`BEGIN IMMEDIATE`, WAL, synchronous=FULL): a confirmed
@@ -18,6 +19,7 @@ pub mod pigment_sets;
 pub mod replicas;
 
 mod containers;
+mod decisions;
 mod materials;
 mod plans;
 mod records;
@@ -30,6 +32,7 @@ use rusqlite::{Connection, Transaction, TransactionBehavior};
 
 pub use check::{CheckReport, Problem};
 pub use csv_io::ImportSummary;
+pub use decisions::{BenchDecision, DecisionId, DecisionKind, NewDecision};
 pub use domain::*;
 pub use error::{Result, StoreError};
 pub use open::{OpenReport, MIGRATIONS};

@@ -25,8 +25,18 @@ fn parse_confirmed(out: &str) -> BTreeMap<i64, f64> {
 
 #[test]
 fn sigkill_at_random_moments_loses_no_confirmed_weighing() {
-    let lab = lab();
+    let mut lab = lab();
     let path = db_path(&lab.dir);
+    // The writer draws 0.25-4.25 g per weighing from BASE; on an idle machine 30 rounds can
+    // confirm more than the fixture's 1000 g allows, and an empty BASE is a refusal, not a crash.
+    lab.store
+        .record_weighing(&NewWeighing::simple(
+            Source::lot("partA", "A1"),
+            Target::existing("BASE"),
+            100_000.0,
+            "alice",
+        ))
+        .unwrap();
     drop(lab.store);
     let mut confirmed = BTreeMap::new();
     // A fixed seed keeps failures reproducible; the moments still vary with the machine's timing.
@@ -123,8 +133,8 @@ fn sigkill_at_random_moments_loses_no_confirmed_weighing() {
         .map(|p| p.taken_g)
         .sum();
     assert!(
-        (base + from_base - 1000.0).abs() < 1e-9,
-        "base {base} + taken {from_base} != 1000 g"
+        (base + from_base - 101_000.0).abs() < 1e-7,
+        "base {base} + taken {from_base} != 101000 g"
     );
 }
 

@@ -454,7 +454,7 @@ fn a_version_1_lab_upgrades_without_losing_anything() {
     }
     let tables = |c: &Connection| -> Vec<(String, i64)> {
         let names: Vec<String> = c
-            .prepare("SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%' AND name != 'replicas' ORDER BY name")
+            .prepare("SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%' AND name NOT IN ('replicas', 'bench_decisions') ORDER BY name")
             .unwrap()
             .query_map([], |r| r.get(0))
             .unwrap()
@@ -473,7 +473,10 @@ fn a_version_1_lab_upgrades_without_losing_anything() {
     let counts_before = tables(&Connection::open(&path).unwrap());
     let mut s = Store::open(&path).unwrap();
     assert_eq!(s.open_report().from_version, 1);
-    assert_eq!(s.schema_version().unwrap(), 2);
+    assert_eq!(
+        s.schema_version().unwrap(),
+        tintlab_store::open::latest_version()
+    );
     assert!(s.open_report().backup.is_some());
     assert_eq!(
         tables(s.connection()),

@@ -10,6 +10,44 @@ fn frac(c: &Container, m: &str) -> f64 {
     c.composition().get(m).copied().unwrap_or(0.0)
 }
 
+/// Record the weighings `(source, target, grams)` one after another, each by `operator`.
+fn weigh(s: &mut Store, operator: &str, steps: Vec<(Source, Target, f64)>) -> Vec<Recorded> {
+    steps
+        .into_iter()
+        .map(|(source, target, g)| {
+            s.record_weighing(&NewWeighing::simple(source, target, g, operator))
+                .unwrap()
+        })
+        .collect()
+}
+
+/// `grams` of the lab's base stock into a new container `label` of `kind`, by "x".
+fn from_base(s: &mut Store, label: &str, kind: ContainerKind, grams: f64) -> Recorded {
+    weigh(
+        s,
+        "x",
+        vec![(
+            Source::container("BASE"),
+            Target::new_or_existing(label, kind),
+            grams,
+        )],
+    )
+    .remove(0)
+}
+
+/// A stable correction of weighing `corrects` to `actual_g`, by "x", without balance frames.
+fn correction(corrects: WeighingId, actual_g: f64, note: Option<&str>) -> NewCorrection {
+    NewCorrection {
+        corrects,
+        actual_g,
+        stable: true,
+        raw_frames: vec![],
+        balance_id: None,
+        operator: "x".into(),
+        note: note.map(String::from),
+    }
+}
+
 /// Master batch: 10 g white + 190 g part A = 5 % white. Dilution: 20 g of it + 20 g part A =
 /// 2.5 %. Final: 10 g dilution + 10 g red-free base + 0.5 g red = white 10*0.025/20.5.
 #[test]
@@ -41,46 +79,36 @@ fn compositions_follow_from_weighings() {
     assert_eq!(frac(&c, "partA"), 0.95);
     assert_eq!(c.pigment_fractions().len(), 1);
 
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("MB-W"),
-        Target::new_or_existing("D1", ContainerKind::Dilution),
-        20.0,
+    weigh(
+        s,
         "bob",
-    ))
-    .unwrap();
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("BASE"),
-        Target::existing("D1"),
-        20.0,
-        "bob",
-    ))
-    .unwrap();
+        vec![
+            (
+                Source::container("MB-W"),
+                Target::new_or_existing("D1", ContainerKind::Dilution),
+                20.0,
+            ),
+            (Source::container("BASE"), Target::existing("D1"), 20.0),
+        ],
+    );
     let d1 = s.container("D1").unwrap();
     assert!((frac(&d1, "white") - 0.025).abs() < 1e-12);
     assert_eq!(s.container("MB-W").unwrap().mass_g, 180.0);
     assert_eq!(s.container("BASE").unwrap().mass_g, 790.0);
 
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("D1"),
-        Target::new_or_existing("F1", ContainerKind::FinalMix),
-        10.0,
+    weigh(
+        s,
         "bob",
-    ))
-    .unwrap();
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("BASE"),
-        Target::existing("F1"),
-        10.0,
-        "bob",
-    ))
-    .unwrap();
-    s.record_weighing(&NewWeighing::simple(
-        Source::lot("red", "R1"),
-        Target::existing("F1"),
-        0.5,
-        "bob",
-    ))
-    .unwrap();
+        vec![
+            (
+                Source::container("D1"),
+                Target::new_or_existing("F1", ContainerKind::FinalMix),
+                10.0,
+            ),
+            (Source::container("BASE"), Target::existing("F1"), 10.0),
+            (Source::lot("red", "R1"), Target::existing("F1"), 0.5),
+        ],
+    );
     let f1 = s.container("F1").unwrap();
     assert_eq!(f1.mass_g, 20.5);
     assert!((frac(&f1, "white") - 10.0 * 0.025 / 20.5).abs() < 1e-12);
@@ -127,20 +155,22 @@ fn compositions_follow_from_weighings() {
 fn taking_everything_uses_the_container_up_and_discard_records_waste() {
     let mut lab = lab();
     let s = &mut lab.store;
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("BASE"),
-        Target::new_or_existing("D", ContainerKind::Dilution),
-        30.0,
+    weigh(
+        s,
         "x",
-    ))
-    .unwrap();
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("D"),
-        Target::new_or_existing("E", ContainerKind::Dilution),
-        30.0,
-        "x",
-    ))
-    .unwrap();
+        vec![
+            (
+                Source::container("BASE"),
+                Target::new_or_existing("D", ContainerKind::Dilution),
+                30.0,
+            ),
+            (
+                Source::container("D"),
+                Target::new_or_existing("E", ContainerKind::Dilution),
+                30.0,
+            ),
+        ],
+    );
     let d = s.container("D").unwrap();
     assert_eq!((d.state, d.mass_g), (ContainerState::UsedUp, 0.0));
     let e = s.discard("E").unwrap();
@@ -164,32 +194,22 @@ fn taking_everything_uses_the_container_up_and_discard_records_waste() {
 fn corrections_are_new_rows_and_fix_mass_and_composition() {
     let mut lab = lab();
     let s = &mut lab.store;
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("BASE"),
-        Target::new_or_existing("MB", ContainerKind::MasterBatch),
-        95.0,
+    let w = weigh(
+        s,
         "x",
-    ))
-    .unwrap();
-    let w = s
-        .record_weighing(&NewWeighing::simple(
-            Source::lot("white", "W1"),
-            Target::existing("MB"),
-            6.0,
-            "x",
-        ))
-        .unwrap();
+        vec![
+            (
+                Source::container("BASE"),
+                Target::new_or_existing("MB", ContainerKind::MasterBatch),
+                95.0,
+            ),
+            (Source::lot("white", "W1"), Target::existing("MB"), 6.0),
+        ],
+    )
+    .remove(1);
     // It was really 5 g: give 1 g of white back (to the lot, untracked).
     let c = s
-        .record_correction(&NewCorrection {
-            corrects: w.weighing_id,
-            actual_g: 5.0,
-            stable: true,
-            raw_frames: vec![],
-            balance_id: None,
-            operator: "x".into(),
-            note: Some("misread".into()),
-        })
+        .record_correction(&correction(w.weighing_id, 5.0, Some("misread")))
         .unwrap();
     let mb = s.container("MB").unwrap();
     assert_eq!(mb.mass_g, 100.0);
@@ -202,37 +222,19 @@ fn corrections_are_new_rows_and_fix_mass_and_composition() {
     );
     // Correcting the corrected row again is refused; correct the newest.
     let err = s
-        .record_correction(&NewCorrection {
-            corrects: w.weighing_id,
-            actual_g: 4.0,
-            stable: true,
-            raw_frames: vec![],
-            balance_id: None,
-            operator: "x".into(),
-            note: None,
-        })
+        .record_correction(&correction(w.weighing_id, 4.0, None))
         .unwrap_err();
     assert!(matches!(err, StoreError::AlreadyCorrected { .. }));
     // Upwards correction of a container-to-container weighing takes more from the source.
     let base0 = s.container("BASE").unwrap().mass_g;
-    let w2 = s
-        .record_weighing(&NewWeighing::simple(
-            Source::container("BASE"),
-            Target::existing("MB"),
-            10.0,
-            "x",
-        ))
+    let w2 = weigh(
+        s,
+        "x",
+        vec![(Source::container("BASE"), Target::existing("MB"), 10.0)],
+    )
+    .remove(0);
+    s.record_correction(&correction(w2.weighing_id, 12.5, None))
         .unwrap();
-    s.record_correction(&NewCorrection {
-        corrects: w2.weighing_id,
-        actual_g: 12.5,
-        stable: true,
-        raw_frames: vec![],
-        balance_id: None,
-        operator: "x".into(),
-        note: None,
-    })
-    .unwrap();
     assert_eq!(s.container("BASE").unwrap().mass_g, base0 - 12.5);
     assert_eq!(s.container("MB").unwrap().mass_g, 112.5);
     assert_eq!(
@@ -302,13 +304,7 @@ fn plans_and_progress_for_resuming() {
 fn check_finds_tampering() {
     let mut lab = lab();
     let s = &mut lab.store;
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("BASE"),
-        Target::new_or_existing("D", ContainerKind::Dilution),
-        30.0,
-        "x",
-    ))
-    .unwrap();
+    from_base(s, "D", ContainerKind::Dilution, 30.0);
     assert_check_ok(s);
     // Someone edits a mass by hand: both the ledger and the composition disagree.
     s.connection()
@@ -346,13 +342,7 @@ fn check_finds_tampering() {
 fn records_samples_and_json() {
     let mut lab = lab();
     let s = &mut lab.store;
-    s.record_weighing(&NewWeighing::simple(
-        Source::container("BASE"),
-        Target::new_or_existing("S1", ContainerKind::CuredSample),
-        30.0,
-        "x",
-    ))
-    .unwrap();
+    from_base(s, "S1", ContainerKind::CuredSample, 30.0);
     s.set_sample(
         "S1",
         Some(10.0),

@@ -388,7 +388,7 @@ fn balance(f: &mut Frame, area: Rect, app: &App, v: &View, theme: Theme) {
         )),
         (Some(name), None) => info.push(Line::from(format!("Balance: {name}"))),
         (None, None) => info.push(Line::styled(
-            "No balance connected: `tintlab demo` wires a simulated one.",
+            "No balance connected: `tintlab bench run PLAN --port PATH` attaches one (--simulate: a simulated one).",
             Style::default().fg(theme.warn()),
         )),
     }

@@ -9,7 +9,8 @@
 use rayon::prelude::*;
 
 use super::{
-    BuildInfo, Convention, Grid, ReflectanceTables, Table, TableOptics, FORMAT_NAME, FORMAT_VERSION,
+    BuildInfo, Convention, Grid, KeptFromBase, ReflectanceTables, Table, TableOptics, FORMAT_NAME,
+    FORMAT_VERSION,
 };
 use crate::error::OpticsError;
 use crate::monte_carlo::{mix64, Estimate, Simulation, Slab, Source, SIMULATOR_VERSION};
@@ -42,6 +43,52 @@ pub struct BuildSpec {
     /// albedo row). Raising it is expensive exactly there (many scatterings per photon): 2^20
     /// costs well over 10x the build.
     pub profile_min_photons: u64,
+    /// A lower standard-error target inside one region of the grid (where fits need the table
+    /// most, e.g. the validation targets' cells); `None`: `target_relative_se` everywhere.
+    pub fine: Option<FineRegion>,
+}
+
+/// A region of the grid built to a lower standard error than the rest. Dark and thin cells are
+/// cheap (short photon walks); bright thick ones are expensive, so the region should stop at the
+/// optical thicknesses and albedos actually needed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FineRegion {
+    /// Albedo nodes in [albedo_min, albedo_max] ...
+    pub albedo_min: f64,
+    pub albedo_max: f64,
+    /// ... and optical-thickness nodes in [tau_min, tau_max] (the semi-infinite node counts as
+    /// infinite: inside only when tau_max is infinite).
+    pub tau_min: f64,
+    pub tau_max: f64,
+    /// Relative standard error the region's cells stop at (below `target_relative_se`); the
+    /// absolute floor scales down by the same ratio.
+    pub target_relative_se: f64,
+}
+
+impl FineRegion {
+    fn contains(&self, albedo: f64, tau: Option<f64>) -> bool {
+        let t = tau.unwrap_or(f64::INFINITY);
+        (self.albedo_min..=self.albedo_max).contains(&albedo)
+            && t >= self.tau_min
+            && t <= self.tau_max
+    }
+
+    fn validate(&self, global_se: f64) -> Result<(), OpticsError> {
+        let ok = self.albedo_min <= self.albedo_max
+            && self.albedo_min >= 0.0
+            && self.tau_min <= self.tau_max
+            && self.tau_min >= 0.0
+            && self.target_relative_se > 0.0
+            && self.target_relative_se <= global_se;
+        if ok {
+            Ok(())
+        } else {
+            Err(OpticsError::Other(format!(
+                "table build: the fine region needs albedo_min <= albedo_max, tau_min <= tau_max (all >= 0) \
+                 and a target SE in (0, {global_se}] (got {self:?})"
+            )))
+        }
+    }
 }
 
 impl Default for BuildSpec {
@@ -63,6 +110,7 @@ impl Default for BuildSpec {
             absolute_se_floor: 2e-5,
             profile_radii: Some(LogRadii::default()),
             profile_min_photons: 0,
+            fine: None,
         }
     }
 }
@@ -124,8 +172,16 @@ fn simulate_cell(
     spec: &BuildSpec,
     c: Convention,
     slab: Slab,
+    tau: Option<f64>,
     seed: u64,
 ) -> Result<Cell, OpticsError> {
+    let (rel_goal, floor) = match spec.fine {
+        Some(f) if f.contains(slab.albedo, tau) => (
+            f.target_relative_se,
+            spec.absolute_se_floor * f.target_relative_se / spec.target_relative_se,
+        ),
+        _ => (spec.target_relative_se, spec.absolute_se_floor),
+    };
     let mut sim = Simulation::new(slab, source_of(c), None, None)?;
     let mut min_batches = spec.min_batches.max(2);
     if let (Convention::NormalDiffuseSce, Some(radii)) = (c, spec.profile_radii) {
@@ -143,7 +199,7 @@ fn simulate_cell(
         }
         let summary = sim.summarize(&tallies, seed);
         let e = estimate_of(c, &summary);
-        let goal = (spec.target_relative_se * e.value).max(spec.absolute_se_floor);
+        let goal = (rel_goal * e.value).max(floor);
         let have = tallies.len() as u64;
         if e.std_error <= goal || have >= spec.max_batches {
             return Ok(Cell {
@@ -170,7 +226,55 @@ pub fn build(
     created: Option<String>,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<ReflectanceTables, OpticsError> {
+    build_conventions(spec, &Convention::ALL, None, created, progress)
+}
+
+/// Rebuild only `convention` by Monte Carlo and keep the other convention and the radial
+/// profiles of `base` (which must have the same grid and indices of refraction), e.g. a
+/// device_45_0 table with a finer standard error where fits need it, without re-simulating the
+/// expensive normal-beam profiles. `progress(done, total)` counts the rebuilt cells.
+pub fn rebuild_convention(
+    base: &ReflectanceTables,
+    convention: Convention,
+    spec: &BuildSpec,
+    created: Option<String>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ReflectanceTables, OpticsError> {
+    base.validate()?;
     let grid = spec.grid()?;
+    let o = base.optics;
+    let same_grid = grid.n_albedo == base.grid.n_albedo
+        && grid.n_tau == base.grid.n_tau
+        && (grid.s_min - base.grid.s_min).abs() <= 1e-12 * base.grid.s_min
+        && (grid.ln_tau_min - base.grid.ln_tau_min).abs() <= 1e-12
+        && (grid.ln_tau_step - base.grid.ln_tau_step).abs() <= 1e-12;
+    if !same_grid {
+        return Err(OpticsError::Other(
+            "table rebuild: the build spec's grid differs from the base file's; use the base's \
+             --albedo-nodes, --tau-nodes and --albedo-max"
+                .into(),
+        ));
+    }
+    if (o.n_above, o.n_slab, o.n_below) != (spec.n_above, spec.n_slab, spec.n_below) {
+        return Err(OpticsError::Other(format!(
+            "table rebuild: the base file was simulated with indices {} / {} / {}, the spec has {} / {} / {}",
+            o.n_above, o.n_slab, o.n_below, spec.n_above, spec.n_slab, spec.n_below
+        )));
+    }
+    build_conventions(spec, &[convention], Some(base), created, progress)
+}
+
+fn build_conventions(
+    spec: &BuildSpec,
+    conventions: &[Convention],
+    base: Option<&ReflectanceTables>,
+    created: Option<String>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ReflectanceTables, OpticsError> {
+    let grid = spec.grid()?;
+    if let Some(f) = &spec.fine {
+        f.validate(spec.target_relative_se)?;
+    }
     if spec.batch_photons == 0 || spec.min_batches == 0 || spec.max_batches < spec.min_batches {
         return Err(OpticsError::Other(
             "table build: batch_photons and min_batches must be > 0, max_batches >= min_batches"
@@ -188,7 +292,7 @@ pub fn build(
     }
     let started = std::time::Instant::now();
     // Expensive cells (thick, high albedo) first, so the parallel tail is short.
-    let mut cells: Vec<(Convention, usize, usize)> = Convention::ALL
+    let mut cells: Vec<(Convention, usize, usize)> = conventions
         .iter()
         .flat_map(|&c| {
             (0..grid.n_albedo).flat_map(move |i| (0..grid.n_tau).map(move |j| (c, i, j)))
@@ -196,13 +300,44 @@ pub fn build(
         .collect();
     cells.sort_by_key(|&(_, i, j)| std::cmp::Reverse(i * grid.n_tau + j));
     let total = cells.len();
+    // A cell outside the fine region of a rebuild whose base was built by this simulator with the
+    // same seed and stopping rule would come out bit for bit the same (the run is deterministic):
+    // copy it instead of re-simulating (the expensive bright thick cells are mostly outside).
+    let reusable = base.filter(|b| {
+        let o = &b.build;
+        b.simulator_version == SIMULATOR_VERSION
+            && o.fine.is_none()
+            && o.seed == spec.seed
+            && o.batch_photons == spec.batch_photons
+            && o.min_batches == spec.min_batches
+            && o.max_batches == spec.max_batches
+            && o.target_relative_se == spec.target_relative_se
+            && o.absolute_se_floor == spec.absolute_se_floor
+    });
+    let reused = std::sync::atomic::AtomicUsize::new(0);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let results: Vec<Result<Cell, OpticsError>> = cells
         .par_iter()
         .with_max_len(1)
         .map(|&(c, i, j)| {
             let slab = spec.slab(grid.albedo_at(i), grid.tau_at(j));
-            let r = simulate_cell(spec, c, slab, column_seed(spec.seed, c, j));
+            let in_fine = spec
+                .fine
+                .is_some_and(|f| f.contains(slab.albedo, grid.tau_at(j)));
+            let profiled = c == Convention::NormalDiffuseSce && spec.profile_radii.is_some();
+            let r = match reusable {
+                Some(b) if !in_fine && !profiled => {
+                    reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let t = b.table(c);
+                    Ok(Cell {
+                        value: t.reflectance[i][j],
+                        std_error: t.std_error[i][j],
+                        photons: t.photons[i][j],
+                        profile: None,
+                    })
+                }
+                _ => simulate_cell(spec, c, slab, grid.tau_at(j), column_seed(spec.seed, c, j)),
+            };
             progress(
                 done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
                 total,
@@ -211,7 +346,7 @@ pub fn build(
         })
         .collect();
     let mut tables = std::collections::BTreeMap::new();
-    for c in Convention::ALL {
+    for c in conventions.iter().copied() {
         tables.insert(
             c,
             Table {
@@ -236,9 +371,30 @@ pub fn build(
         t.std_error[i][j] = cell.std_error;
         t.photons[i][j] = cell.photons;
     }
-    let profiles = spec
-        .profile_radii
-        .map(|radii| ProfileTable::from_cells(radii, profile_mean, profile_se));
+    let simulated_profiles =
+        spec.profile_radii.is_some() && conventions.contains(&Convention::NormalDiffuseSce);
+    let profiles = match (simulated_profiles, base) {
+        (true, _) => spec
+            .profile_radii
+            .map(|radii| ProfileTable::from_cells(radii, profile_mean, profile_se)),
+        (false, Some(b)) => b.profiles.clone(),
+        (false, None) => None,
+    };
+    let mut kept = Vec::new();
+    if let Some(b) = base {
+        for c in Convention::ALL {
+            if !conventions.contains(&c) {
+                tables.insert(c, b.table(c).clone());
+                kept.push(c);
+            }
+        }
+    }
+    let kept_from_base = base.map(|b| KeptFromBase {
+        conventions: kept,
+        reused_cells: reused.into_inner(),
+        profiles: !simulated_profiles && b.profiles.is_some(),
+        base_build: Box::new(b.build.clone()),
+    });
     let t = ReflectanceTables {
         format: FORMAT_NAME.to_string(),
         format_version: FORMAT_VERSION,
@@ -260,6 +416,8 @@ pub fn build(
             threads: rayon::current_num_threads(),
             seconds: started.elapsed().as_secs_f64(),
             created,
+            fine: spec.fine,
+            kept_from_base,
         },
         tables,
         profiles,
