@@ -58,7 +58,10 @@ pub fn run(a: &RecipeArgs, ctx: &Context) -> Result<()> {
     let set =
         super::recipe_correct::pigment_set(a.pigments.as_deref(), a.pigment_set.as_deref(), ctx)?;
     let target = super::recipe_correct::target(a.target.as_deref(), ctx)?;
-    let model = super::pigments::model_from(&a.model)?;
+    // The target's profile was seen through the fibre its measurement records (unless
+    // --fibre-mm says otherwise), so the prediction must see the recipe through the same one.
+    let (model_args, _) = super::measure::model_args_for(&a.model, &target);
+    let model = super::pigments::model_from(&model_args)?;
     let opts = RecipeOptions {
         thickness_mm: a.thickness,
         max_total_fraction: a.max_total,
