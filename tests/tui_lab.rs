@@ -84,6 +84,65 @@ fn model_measurement(dir: &Path) -> PathBuf {
     path
 }
 
+/// The import fits with the profile source the measurement records: a puck "measured" with a
+/// pencil beam and saying so is fitted exactly (noise-free, same model), where the device's 1 mm
+/// fibre would not fit it exactly.
+#[test]
+fn import_fits_with_the_recorded_fibre() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut s, _db) = session(&dir);
+    let pencil = tintlab_fit::forward::default_model_with_fibre(&data_dir(), 0.0).unwrap();
+    let slabs: Vec<SlabBand> = TRUTH
+        .iter()
+        .map(|(a, st)| SlabBand {
+            albedo: *a,
+            sigma_t_per_mm: *st,
+            thickness_mm: Some(15.0),
+            eta: 1.41,
+        })
+        .collect();
+    let spec = tintlab_fit::synth::MeasureSpec {
+        reflectance_noise_rel: 0.0,
+        profile_noise_rel: 0.0,
+        r_max_mm: 20.0,
+        ..Default::default()
+    };
+    let mut m = tintlab_fit::synth::measure_by_model("pencil puck", &slabs, pencil.as_ref(), &spec)
+        .unwrap();
+    m.provenance.fibre_diameter_mm = Some(0.0);
+    let path = dir.path().join("pencil.json");
+    m.write(&path).unwrap();
+    import(&mut s, &path);
+    let fit = &s.app.meas.fits["import"];
+    let fibre = tintlab_fit::forward::default_model(&data_dir()).unwrap();
+    for (b, band) in BANDS.iter().enumerate() {
+        let f = fit.bands[band].as_ref().expect("band fitted");
+        let (a, st) = TRUTH[b];
+        assert!(
+            (f.fit.albedo - a).abs() < 1e-6 && (f.fit.sigma_t_per_mm / st - 1.0).abs() < 1e-4,
+            "{band}: albedo {} sigma_t {} vs ({a}, {st})",
+            f.fit.albedo,
+            f.fit.sigma_t_per_mm
+        );
+        // The control: the same measurement seen through the 1 mm fibre is not fitted exactly.
+        let bm = m.band(*band);
+        let with_fibre = tintlab_fit::sample_fit::fit_band(
+            fibre.as_ref(),
+            bm,
+            m.reflectance_convention,
+            Some(15.0),
+            1.41,
+        );
+        let g = with_fibre.expect("the 1 mm fibre fit runs");
+        assert!(
+            g.residual > 100.0 * f.fit.residual.max(1e-12),
+            "{band}: the 1 mm fibre fits a pencil-beam profile as well ({} vs {})",
+            g.residual,
+            f.fit.residual
+        );
+    }
+}
+
 #[test]
 fn import_plot_fit_and_store_as_target() {
     let dir = tempfile::tempdir().unwrap();

@@ -234,13 +234,14 @@ impl Session {
                 let data_dir = self.data_dir.clone();
                 self.app.meas.import_error = None;
                 let task = Task::spawn(format!("import {}", path.display()), move |p| {
-                    let model = tintlab_fit::forward::default_model(&data_dir)
-                        .map_err(|e| e.to_string())?;
-                    let w = super::task::Watched {
-                        inner: model.as_ref(),
-                        progress: p,
+                    let model_for = |m: &tintlab_measure::Measurement| {
+                        tintlab_fit::forward::default_model_with_fibre(
+                            &data_dir,
+                            measured_fibre_mm(m),
+                        )
+                        .map_err(|e| e.to_string())
                     };
-                    meas::import_and_fit(&w, path, p)
+                    meas::import_and_fit(&model_for, path, p)
                 });
                 self.start(Running::Import(task));
             }
@@ -254,7 +255,10 @@ impl Session {
                 let m = meas::with_moved_ranges(e.measurement, &key, &self.app.meas.shift);
                 let data_dir = self.data_dir.clone();
                 let task = Task::spawn(format!("fit of {}", m.name), move |p| {
-                    match tintlab_fit::forward::default_model(&data_dir) {
+                    match tintlab_fit::forward::default_model_with_fibre(
+                        &data_dir,
+                        measured_fibre_mm(&m),
+                    ) {
                         Ok(model) => {
                             let w = super::task::Watched {
                                 inner: model.as_ref(),
@@ -560,4 +564,12 @@ impl Session {
             _ => {}
         }
     }
+}
+
+/// The fibre a measurement's profile was seen through (0 = pencil beam), the device's 1 mm when
+/// it does not say: the forward model must use the same source.
+fn measured_fibre_mm(m: &tintlab_measure::Measurement) -> f64 {
+    m.provenance
+        .fibre_diameter_mm
+        .unwrap_or(tintlab_fit::source::DEFAULT_FIBRE_DIAMETER_MM)
 }

@@ -284,8 +284,10 @@ pub fn prompt_path(text: &str) -> Result<PathBuf, String> {
 }
 
 /// Import a file or capture and fit it (the worker's job).
+/// Import `path` and fit it with the model `model_for` gives for the imported measurement (the
+/// profile source it records).
 pub fn import_and_fit(
-    model: &dyn ForwardModel,
+    model_for: &dyn Fn(&Measurement) -> Result<Box<dyn ForwardModel>, String>,
     path: PathBuf,
     progress: &Progress,
 ) -> Result<(Imported, FitView), String> {
@@ -296,7 +298,12 @@ pub fn import_and_fit(
     })
     .map_err(|e| e.to_string())?;
     progress.check()?;
-    let f = fit(model, &m, progress);
+    let model = model_for(&m)?;
+    let w = super::task::Watched {
+        inner: model.as_ref(),
+        progress,
+    };
+    let f = fit(&w, &m, progress);
     Ok((
         Imported {
             measurement: m,

@@ -379,6 +379,16 @@ pub const PROFILE_TABLE: &str = "tables/profile_tables.json";
 /// shipped tables from `data_dir` when they exist, otherwise QD with the QD-total stand-in for the
 /// table (its name says so).
 pub fn default_model(data_dir: &std::path::Path) -> Result<Box<dyn ForwardModel>> {
+    default_model_with_fibre(data_dir, crate::source::DEFAULT_FIBRE_DIAMETER_MM)
+}
+
+/// [`default_model`] seen through a fibre of `fibre_diameter_mm` (0: pencil beam), e.g. the one a
+/// measurement records (`provenance.fibre_diameter_mm`).
+pub fn default_model_with_fibre(
+    data_dir: &std::path::Path,
+    fibre_diameter_mm: f64,
+) -> Result<Box<dyn ForwardModel>> {
+    let fibre = (fibre_diameter_mm > 0.0).then_some(fibre_diameter_mm);
     let path = data_dir.join(SHIPPED_TABLE);
     if path.exists() {
         // Tables without radial profiles (`table build --no-profiles`, older files) cannot carry
@@ -390,16 +400,11 @@ pub fn default_model(data_dir: &std::path::Path) -> Result<Box<dyn ForwardModel>
             ProfileModel::Mc if !has_profiles => ProfileModel::Qd,
             m => m,
         };
-        model_for(
-            model,
-            Some(crate::source::DEFAULT_FIBRE_DIAMETER_MM),
-            data_dir,
-        )
+        model_for(model, fibre, data_dir)
     } else {
         Ok(Box::new(
-            QdWithTable::new(QdTotalReflectance::default()).with_source(ProfileSource::fibre(
-                Some(crate::source::DEFAULT_FIBRE_DIAMETER_MM),
-            )?),
+            QdWithTable::new(QdTotalReflectance::default())
+                .with_source(ProfileSource::fibre(fibre)?),
         ))
     }
 }
