@@ -1,30 +1,11 @@
 //! `--profile-model qd|mc` (issue 12) on the commands that predict or fit appearance: accepted,
 //! passed through, and recorded as "profile_model" in their JSON results; bad values refused.
 
+mod support;
+
 use std::path::Path;
-use std::process::Command;
 
-fn tintlab(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_tintlab"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .env(
-            "TINTLAB_LOG_FILE",
-            std::env::temp_dir().join("tintlab-cli-profile-model.log"),
-        )
-        .output()
-        .unwrap()
-}
-
-fn json(args: &[&str]) -> serde_json::Value {
-    let o = tintlab(args);
-    assert!(
-        o.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    serde_json::from_slice(&o.stdout).unwrap()
-}
+use support::cli::{fails, json};
 
 #[test]
 fn every_fitting_command_records_its_profile_model() {
@@ -108,22 +89,19 @@ fn every_fitting_command_records_its_profile_model() {
 
 #[test]
 fn bad_profile_models_and_fibres_are_refused() {
-    let o = tintlab(&[
+    let e = fails(&[
         "measure",
         "fit",
         "data/examples/measurement.json",
         "--profile-model",
         "diffusion",
     ]);
-    assert!(!o.status.success());
-    let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("qd") && e.contains("mc"), "{e}");
-    let o = tintlab(&[
+    let e = fails(&[
         "measure",
         "fit",
         "data/examples/measurement.json",
         "--fibre-mm=-1",
     ]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("fibre diameter"));
+    assert!(e.contains("fibre diameter"), "{e}");
 }
