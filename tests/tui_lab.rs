@@ -60,8 +60,11 @@ const TRUTH: [(f64, f64); 5] = [
     (0.95, 1.5),
 ];
 
-fn model_measurement(dir: &Path) -> PathBuf {
-    let model = tintlab_fit::forward::default_model(&data_dir()).unwrap();
+/// The noise-free measurement of the TRUTH slabs (15 mm) made by `model`.
+fn puck(
+    name: &str,
+    model: &dyn tintlab_fit::forward::ForwardModel,
+) -> tintlab_measure::Measurement {
     let slabs: Vec<SlabBand> = TRUTH
         .iter()
         .map(|(a, st)| SlabBand {
@@ -77,8 +80,12 @@ fn model_measurement(dir: &Path) -> PathBuf {
         r_max_mm: 20.0,
         ..Default::default()
     };
-    let m = tintlab_fit::synth::measure_by_model("model-made puck", &slabs, model.as_ref(), &spec)
-        .unwrap();
+    tintlab_fit::synth::measure_by_model(name, &slabs, model, &spec).unwrap()
+}
+
+fn model_measurement(dir: &Path) -> PathBuf {
+    let model = tintlab_fit::forward::default_model(&data_dir()).unwrap();
+    let m = puck("model-made puck", model.as_ref());
     let path = dir.join("puck.json");
     m.write(&path).unwrap();
     path
@@ -92,23 +99,7 @@ fn import_fits_with_the_recorded_fibre() {
     let dir = tempfile::tempdir().unwrap();
     let (mut s, _db) = session(&dir);
     let pencil = tintlab_fit::forward::default_model_with_fibre(&data_dir(), 0.0).unwrap();
-    let slabs: Vec<SlabBand> = TRUTH
-        .iter()
-        .map(|(a, st)| SlabBand {
-            albedo: *a,
-            sigma_t_per_mm: *st,
-            thickness_mm: Some(15.0),
-            eta: 1.41,
-        })
-        .collect();
-    let spec = tintlab_fit::synth::MeasureSpec {
-        reflectance_noise_rel: 0.0,
-        profile_noise_rel: 0.0,
-        r_max_mm: 20.0,
-        ..Default::default()
-    };
-    let mut m = tintlab_fit::synth::measure_by_model("pencil puck", &slabs, pencil.as_ref(), &spec)
-        .unwrap();
+    let mut m = puck("pencil puck", pencil.as_ref());
     m.provenance.fibre_diameter_mm = Some(0.0);
     let path = dir.path().join("pencil.json");
     m.write(&path).unwrap();
