@@ -691,12 +691,7 @@ fn catmull_rom_linear_ends(p: &[f64], x: f64) -> f64 {
     let p2 = p[k + 1];
     let p0 = if k == 0 { 2.0 * p1 - p2 } else { p[k - 1] };
     let p3 = if k + 2 >= n { 2.0 * p2 - p1 } else { p[k + 2] };
-    let t2 = t * t;
-    let t3 = t2 * t;
-    0.5 * ((2.0 * p1)
-        + (p2 - p0) * t
-        + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2
-        + (3.0 * p1 - p0 - 3.0 * p2 + p3) * t3)
+    crate::reflectance_table::catmull_rom_segment(p0, p1, p2, p3, t)
 }
 
 #[cfg(test)]

@@ -610,6 +610,13 @@ fn catmull_rom(n: usize, u: f64, get: impl Fn(usize) -> f64) -> f64 {
     } else {
         get(k + 2)
     };
+    catmull_rom_segment(p0, p1, p2, p3, t)
+}
+
+/// The uniform Catmull-Rom segment between `p1` and `p2` at `t` in [0, 1] (`p0`, `p3` the
+/// neighbours); shared with the profile table, which treats the ends differently.
+#[inline]
+pub(crate) fn catmull_rom_segment(p0: f64, p1: f64, p2: f64, p3: f64, t: f64) -> f64 {
     let t2 = t * t;
     let t3 = t2 * t;
     0.5 * ((2.0 * p1)
