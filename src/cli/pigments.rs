@@ -94,6 +94,18 @@ pub struct ModelArgs {
     /// record instead.
     #[arg(long, value_name = "MM")]
     pub fibre_mm: Option<f64>,
+    /// How every fit weighs the reflectance against the profile: relative (default,
+    /// w0 ((rho - rho')/rho')^2, far better on dark samples) or absolute (the paper's eq. 7,
+    /// (rho - rho')^2). Recorded as "reflectance_term".
+    #[arg(long, value_enum)]
+    pub reflectance_term: Option<ReflectanceTermArg>,
+}
+
+/// `--reflectance-term` (see `tintlab_fit::distance::ReflectanceTerm`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReflectanceTermArg {
+    Relative,
+    Absolute,
 }
 
 /// The forward model the fitting commands use by default.
@@ -111,6 +123,17 @@ pub fn model_from(a: &ModelArgs) -> Result<Box<dyn ForwardModel>> {
         );
     }
     let fibre = (fibre_mm > 0.0).then_some(fibre_mm);
+    if let Some(t) = a.reflectance_term {
+        // Every band target the fits build reads the term from here (tintlab_fit::distance::
+        // reflectance_term). Set before any fit runs, while the CLI has one thread.
+        std::env::set_var(
+            "TINTLAB_REFLECTANCE_TERM",
+            match t {
+                ReflectanceTermArg::Relative => "relative",
+                ReflectanceTermArg::Absolute => "absolute",
+            },
+        );
+    }
     let data = crate::paths::shipped_data_dir();
     tintlab_fit::forward::model_for(a.profile_model.into(), fibre, &data).with_context(|| {
         format!(
@@ -355,6 +378,7 @@ pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
         measurement: String,
         thickness_mm: Option<f64>,
         profile_model: ProfileModel,
+        reflectance_term: tintlab_fit::distance::ReflectanceTerm,
         model: String,
         fibre_diameter_mm: f64,
         bands: std::collections::BTreeMap<tintlab_model::Band, BandOut>,
@@ -364,6 +388,7 @@ pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
         measurement: m.name.clone(),
         thickness_mm: m.thickness_mm,
         profile_model: model.profile_model(),
+        reflectance_term: tintlab_fit::distance::reflectance_term(),
         model: model.name(),
         fibre_diameter_mm,
         bands: fits

@@ -7,7 +7,14 @@
 //! intensity in a profile capture is unknown, so only shapes are compared), and the reflectance
 //! in the measurement's own convention. The integral is the trapezoid rule over the measured radii
 //! inside the fit range, written as a sum of squared residuals so that least-squares solvers
-//! minimise exactly F: e_i = sqrt(w_i) [(R_i/mu)^(1/3) - t_i], plus one residual rho - rho'.
+//! minimise exactly F: e_i = sqrt(w_i) [(R_i/mu)^(1/3) - t_i], plus one residual
+//! sqrt(weight) (rho - rho').
+//!
+//! The solvers weight the reflectance residual by [`ReflectanceTerm`]: by default relative,
+//! w0 ((rho - rho')/rho')^2, which the validation benchmark showed to predict far better than
+//! eq. 7's absolute difference (see [`RELATIVE_REFLECTANCE_WEIGHT`]); `absolute` is the paper's.
+//! The [`Distance`] reported to users stays eq. 7's F, so distances remain comparable with the
+//! paper's.
 
 use tintlab_measure::{BandMeasurement, ReflectanceConvention};
 
@@ -26,21 +33,101 @@ pub struct BandTarget {
     /// Measured reflectance, in `convention`.
     pub reflectance: f64,
     pub convention: ReflectanceConvention,
-    /// Weight of the reflectance term: F = E + weight (rho - rho')^2. The paper's eq. 7 has 1
-    /// ([`PAPER_REFLECTANCE_WEIGHT`]); `TINTLAB_REFLECTANCE_WEIGHT` overrides the default.
+    /// Weight of the reflectance term in the residuals the solvers minimise:
+    /// F_solver = E + weight (rho - rho')^2. Set from [`ReflectanceTerm`] when the target is made
+    /// (relative: weight = w0 / rho'^2).
     pub reflectance_weight: f64,
 }
 
 /// Eq. 7's weight of the reflectance term.
 pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
 
-/// The reflectance weight new targets get: `TINTLAB_REFLECTANCE_WEIGHT` if set, else eq. 7's 1.
+/// The weight w0 of the relative reflectance term, F = E + w0 ((rho - rho') / rho')^2.
+///
+/// Why relative: the device's reflectance noise is proportional to rho (0.1 % relative), so a
+/// maximum-likelihood weighting of a dark sample's reflectance is 1/rho'^2 times a bright one's;
+/// with eq. 7's absolute difference a dark dilution sample (rho' ~ 0.03) contributes almost
+/// nothing beyond its profile, and the scattering of strongly absorbing pigments is left
+/// undetermined (black's sigma_s off by -100 % to +70 % in the validation benchmark, within
+/// +-16 % with this term). w0 sets the balance against E: with N profile points of 1 % noise
+/// (1/3 % on the cube roots) and 0.1 % on rho, noise alone gives w0 ~ 11 / N, 0.1-0.5 for our
+/// fit ranges; the profile model's own (correlated) error makes E count less, so more. The
+/// validation benchmark's scan over 0.01-10 (issue 12's note) is flat between 0.3 and 1 and
+/// poor outside; 0.5 sits in the middle.
+pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 0.5;
+
+/// Below this the measured reflectance is treated as this for the relative term's weight (a
+/// black sample's rho' of ~0 must not give an unbounded weight).
+const RELATIVE_FLOOR: f64 = 1e-3;
+
+/// How eq. 7's reflectance term is weighted in every fit (sample, pigment, recipe).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReflectanceTerm {
+    /// The paper's eq. 7: (rho - rho')^2.
+    Absolute,
+    /// w0 ((rho - rho')/rho')^2 with [`RELATIVE_REFLECTANCE_WEIGHT`] (the default; see there).
+    Relative,
+}
+
+impl ReflectanceTerm {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ReflectanceTerm::Absolute => "absolute",
+            ReflectanceTerm::Relative => "relative",
+        }
+    }
+
+    pub fn parse(s: &str) -> Result<Self> {
+        match s {
+            "absolute" => Ok(ReflectanceTerm::Absolute),
+            "relative" => Ok(ReflectanceTerm::Relative),
+            other => Err(FitError::Invalid(format!(
+                "reflectance term '{other}': use 'relative' (default) or 'absolute' (the paper's eq. 7)"
+            ))),
+        }
+    }
+
+    /// The solver weight of a target with measured reflectance `rho`.
+    pub fn weight(self, w0: f64, rho: f64) -> f64 {
+        match self {
+            ReflectanceTerm::Absolute => w0,
+            ReflectanceTerm::Relative => w0 / rho.max(RELATIVE_FLOOR).powi(2),
+        }
+    }
+
+    /// The default weight w0 of this term.
+    pub fn default_w0(self) -> f64 {
+        match self {
+            ReflectanceTerm::Absolute => PAPER_REFLECTANCE_WEIGHT,
+            ReflectanceTerm::Relative => RELATIVE_REFLECTANCE_WEIGHT,
+        }
+    }
+}
+
+impl std::fmt::Display for ReflectanceTerm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The term every new target uses: `TINTLAB_REFLECTANCE_TERM` (`relative` or `absolute`; the
+/// commands' `--reflectance-term` sets it) or [`ReflectanceTerm::Relative`].
+pub fn reflectance_term() -> ReflectanceTerm {
+    std::env::var("TINTLAB_REFLECTANCE_TERM")
+        .ok()
+        .and_then(|v| ReflectanceTerm::parse(v.trim()).ok())
+        .unwrap_or(ReflectanceTerm::Relative)
+}
+
+/// The weight w0 new targets get: `TINTLAB_REFLECTANCE_WEIGHT` if set (an experiment knob), else
+/// the term's default.
 pub fn default_reflectance_weight() -> f64 {
     std::env::var("TINTLAB_REFLECTANCE_WEIGHT")
         .ok()
         .and_then(|v| v.parse::<f64>().ok())
         .filter(|w| w.is_finite() && *w > 0.0)
-        .unwrap_or(PAPER_REFLECTANCE_WEIGHT)
+        .unwrap_or_else(|| reflectance_term().default_w0())
 }
 
 /// Trapezoid weights over the (increasing) radii, normalised to sum to one.
@@ -106,7 +193,8 @@ impl BandTarget {
             cube_roots,
             reflectance,
             convention,
-            reflectance_weight: default_reflectance_weight(),
+            reflectance_weight: reflectance_term()
+                .weight(default_reflectance_weight(), reflectance),
         })
     }
 
@@ -141,6 +229,12 @@ impl BandTarget {
             profile: profile_e,
             reflectance: d * d,
         }
+    }
+
+    /// What the solvers minimise for this target: E + weight (rho - rho')^2 (eq. 7's F when the
+    /// term is absolute with weight 1).
+    pub fn objective(&self, d: &Distance) -> f64 {
+        d.profile + self.reflectance_weight * d.reflectance
     }
 
     /// Distance of the model's prediction for `slab`.
@@ -272,6 +366,33 @@ mod tests {
             / l;
         let d = t.distance_parts(&a, 0.5).profile;
         assert!((d - e).abs() < 1e-6 * e, "trapezoid {d} vs closed form {e}");
+    }
+
+    #[test]
+    fn the_relative_term_weighs_the_reflectance_error_by_its_size() {
+        let r: Vec<f64> = (0..40).map(|i| 1.0 + 0.25 * i as f64).collect();
+        let v: Vec<f64> = r.iter().map(|r| (-0.8 * r).exp() / r).collect();
+        for rho in [0.5, 0.03] {
+            let mut t =
+                BandTarget::new(r.clone(), v.clone(), rho, ReflectanceConvention::Device45_0)
+                    .unwrap();
+            t.reflectance_weight = ReflectanceTerm::Relative.weight(0.5, rho);
+            let mut out = vec![0.0; t.residual_len()];
+            // 1 % too bright: the residual is sqrt(w0) * 0.01 whatever rho' is.
+            t.residuals_into(&v, 1.01 * rho, &mut out);
+            assert!(
+                (out[r.len()] - 0.5f64.sqrt() * 0.01).abs() < 1e-12,
+                "{rho}: {out:?}"
+            );
+            // The reported distance stays eq. 7's absolute one.
+            let d = t.distance_parts(&v, 1.01 * rho);
+            assert!((d.reflectance - (0.01 * rho).powi(2)).abs() < 1e-15);
+            assert!((t.objective(&d) - 0.5 * 1e-4).abs() < 1e-12);
+        }
+        assert_eq!(ReflectanceTerm::Absolute.weight(1.0, 0.03), 1.0);
+        // A black sample's rho' ~ 0 gets a large but finite weight.
+        assert!(ReflectanceTerm::Relative.weight(0.5, 0.0).is_finite());
+        assert!(ReflectanceTerm::parse("bogus").is_err());
     }
 
     #[test]

@@ -39,7 +39,10 @@ impl Default for LocalOptions {
     fn default() -> Self {
         LocalOptions {
             max_rounds: 5,
-            k_reg: 1e-4,
+            k_reg: std::env::var("TINTLAB_LOCAL_KREG")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(1e-4),
             recipe: RecipeOptions::default(),
         }
     }

@@ -66,6 +66,9 @@ pub struct PigmentFit {
     pub model: String,
     /// The forward model's profile shape (`qd` or `mc`, issue 12).
     pub profile_model: ProfileModel,
+    /// How eq. 13 weighed each sample's reflectance against its profile (`relative` or
+    /// `absolute`, see `distance`).
+    pub reflectance_term: crate::distance::ReflectanceTerm,
     /// Per-sample individual fits (section 6.2), in database order.
     #[serde(skip)]
     pub sample_fits: Vec<BTreeMap<Band, BandFit>>,
@@ -284,6 +287,7 @@ pub fn fit_pigments(
         seconds: start.elapsed().as_secs_f64(),
         model: model.name(),
         profile_model: model.profile_model(),
+        reflectance_term: crate::distance::reflectance_term(),
         sample_fits,
     })
 }

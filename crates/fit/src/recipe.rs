@@ -116,6 +116,9 @@ pub struct RecipeResult {
     pub model: String,
     /// The forward model's profile shape (`qd` or `mc`, issue 12).
     pub profile_model: ProfileModel,
+    /// How the optimiser weighed the reflectance against the profile (`relative` or `absolute`;
+    /// `distance` is eq. 7's F either way).
+    pub reflectance_term: crate::distance::ReflectanceTerm,
     /// Local method only: eq. 14's distance after each refinement round.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub iteration_distances: Vec<f64>,
@@ -430,6 +433,7 @@ pub fn report(
         total_cap_active: false,
         model: model.name(),
         profile_model: model.profile_model(),
+        reflectance_term: crate::distance::reflectance_term(),
         iteration_distances: Vec::new(),
     })
 }

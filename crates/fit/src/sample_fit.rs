@@ -173,7 +173,7 @@ fn distance_or_inf(
     };
     target
         .distance_of(model, &slab)
-        .map_or(f64::INFINITY, |d| d.total())
+        .map_or(f64::INFINITY, |d| target.objective(&d))
 }
 
 /// The least-squares problem of eq. 7 for one band, in (logit albedo, ln sigma_t).
@@ -307,7 +307,11 @@ pub fn fit_band(
     let mut best: Option<BandFit> = None;
     for (a0, s0) in initial_guesses(model, band, convention, thickness_mm, eta)? {
         let f = fit_band_from(model, &target, thickness_mm, eta, a0, s0)?;
-        if best.as_ref().is_none_or(|b| f.residual < b.residual) {
+        // Compared by what the solver minimised (the weighted reflectance term).
+        if best
+            .as_ref()
+            .is_none_or(|b| target.objective(&f.distance) < target.objective(&b.distance))
+        {
             best = Some(f);
         }
         // A start that reaches the noise floor needs no second opinion.
@@ -337,7 +341,7 @@ pub fn fit_band_from(
     let mut slab = problem.slab();
     let mut d = target.distance_of(model, &slab);
     // LM may stop on an invalid point (the crate reports it): keep the better of start and end.
-    if !matches!(&d, Ok(x) if x.total() <= start_d.total()) {
+    if !matches!(&d, Ok(x) if target.objective(x) <= target.objective(&start_d)) {
         slab = start;
         d = Ok(start_d);
     }

@@ -18,14 +18,62 @@ use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
 use tintlab_fit::synth::MeasureSpec;
 use tintlab_fit::validation::{
     dark_thin_targets, measure_targets, measure_targets_split, recovery_table, run, run_measured,
-    side_by_side, standard_targets, summarise, table,
+    side_by_side, standard_targets, summarise, table, MeasuredTarget, ValidationTarget,
 };
+use tintlab_measure::Measurement;
 use tintlab_model::PigmentSet;
 
 fn data_dir() -> std::path::PathBuf {
     std::env::var_os("TINTLAB_FIT_DATA")
         .map(Into::into)
         .unwrap_or_else(workspace_data_dir)
+}
+
+/// `VALIDATION_CACHE=DIR`: the measured targets are kept in DIR (with the database), so fits can
+/// be rerun on the same measurements without the Monte Carlo that made them.
+fn write_measured(path: &std::path::Path, measured: &[MeasuredTarget]) {
+    let rows: Vec<serde_json::Value> = measured
+        .iter()
+        .map(|m| {
+            serde_json::json!({
+                "name": m.target.name,
+                "measurement": m.measurement,
+                "reflectance": m.reflectance,
+            })
+        })
+        .collect();
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    std::fs::write(path, serde_json::to_string(&rows).unwrap()).unwrap();
+}
+
+fn read_measured(
+    path: &std::path::Path,
+    targets: &[ValidationTarget],
+    spec: &MeasureSpec,
+    compare_photons: u64,
+) -> Vec<MeasuredTarget> {
+    let rows: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    assert_eq!(rows.len(), targets.len(), "{} is stale", path.display());
+    targets
+        .iter()
+        .zip(rows)
+        .enumerate()
+        .map(|(i, (t, row))| {
+            assert_eq!(row["name"], t.name.as_str(), "{} is stale", path.display());
+            MeasuredTarget {
+                target: t.clone(),
+                measurement: Measurement::from_json_str(&row["measurement"].to_string()).unwrap(),
+                reflectance: serde_json::from_value(row["reflectance"].clone()).unwrap(),
+                // As measure_targets_split sets it.
+                spec: MeasureSpec {
+                    seed: spec.seed.wrapping_add(1000 * i as u64),
+                    reflectance_photons: compare_photons,
+                    ..*spec
+                },
+            }
+        })
+        .collect()
 }
 
 fn truth() -> PigmentSet {
@@ -100,7 +148,45 @@ fn full_validation_meets_the_issue_targets() {
     let start = std::time::Instant::now();
     // One database for both models (designed with QD, "measured" by Monte Carlo with the fibre).
     let design = model_for(ProfileModel::Qd, Some(1.0), &data_dir()).unwrap();
-    let db = simulate_database(design.as_ref(), &t, &DilutionSpec::default()).unwrap();
+    let cache = std::env::var_os("VALIDATION_CACHE").map(std::path::PathBuf::from);
+    // VALIDATION_DB_PHOTONS=RHO,PROFILE: photons per band of the database's Monte Carlo
+    // measurement (default DilutionSpec's).
+    let mut db_spec = DilutionSpec::default();
+    // VALIDATION_SEED=N: another realisation of the database's and the targets' Monte Carlo.
+    let seed: Option<u64> = std::env::var("VALIDATION_SEED")
+        .ok()
+        .map(|v| v.parse().expect("VALIDATION_SEED=integer"));
+    let seed_tag = seed.map_or(String::new(), |s| format!("-seed{s}"));
+    if let Some(s) = seed {
+        db_spec.measure.seed = s;
+    }
+    let db_photons = std::env::var("VALIDATION_DB_PHOTONS").ok();
+    if let Some(v) = &db_photons {
+        let (r, p) = v
+            .split_once(',')
+            .expect("VALIDATION_DB_PHOTONS=RHO,PROFILE");
+        db_spec.measure.reflectance_photons = r.parse().unwrap();
+        db_spec.measure.profile_photons = p.parse().unwrap();
+    }
+    println!(
+        "database photons per band: reflectance {}, profile {} (VALIDATION_DB_PHOTONS)",
+        db_spec.measure.reflectance_photons, db_spec.measure.profile_photons
+    );
+    let db_file = cache.as_ref().map(|d| match &db_photons {
+        None => d.join(format!("database{seed_tag}.json")),
+        Some(v) => d.join(format!("database-{}{seed_tag}.json", v.replace(',', "-"))),
+    });
+    let db = match &db_file {
+        Some(f) if f.exists() => tintlab_fit::database::Database::read(f).unwrap(),
+        _ => {
+            let db = simulate_database(design.as_ref(), &t, &db_spec).unwrap();
+            if let Some(f) = &db_file {
+                std::fs::create_dir_all(f.parent().unwrap()).unwrap();
+                db.write(f).unwrap();
+            }
+            db
+        }
+    };
     // The measured reflectance's own noise enters the recipe in full (see
     // `measure_targets_split`): 4M photons give a 0.03-0.05 % SE; the profile and the
     // comparison runs (common random numbers) need far fewer.
@@ -112,6 +198,7 @@ fn full_validation_meets_the_issue_targets() {
     let mut spec = MeasureSpec {
         reflectance_photons: rho_photons,
         profile_photons: photons,
+        seed: seed.unwrap_or(MeasureSpec::default().seed),
         ..MeasureSpec::default()
     };
     if !device_noise {
@@ -122,7 +209,22 @@ fn full_validation_meets_the_issue_targets() {
         .into_iter()
         .chain(dark_thin_targets())
         .collect();
-    let measured = measure_targets_split(&t, &targets, &spec, photons).unwrap();
+    let targets_file = cache.as_ref().map(|d| {
+        d.join(format!(
+            "targets-{rho_photons}-{photons}-{}{seed_tag}.json",
+            if device_noise { "noise" } else { "quiet" }
+        ))
+    });
+    let measured = match &targets_file {
+        Some(f) if f.exists() => read_measured(f, &targets, &spec, photons),
+        _ => {
+            let m = measure_targets_split(&t, &targets, &spec, photons).unwrap();
+            if let Some(f) = &targets_file {
+                write_measured(f, &m);
+            }
+            m
+        }
+    };
     println!(
         "reflectance weight of eq. 7: {} (TINTLAB_REFLECTANCE_WEIGHT); targets' reflectance \
          {rho_photons} photons (VALIDATION_REFLECTANCE_PHOTONS), profiles and comparison {photons} \
@@ -142,7 +244,13 @@ fn full_validation_meets_the_issue_targets() {
         start.elapsed().as_secs_f64()
     );
     let mut rows = Vec::new();
-    for pm in [ProfileModel::Qd, ProfileModel::Mc] {
+    // VALIDATION_MODELS=mc runs one model only (for experiments; the assertions need both).
+    let models: Vec<ProfileModel> = match std::env::var("VALIDATION_MODELS").as_deref() {
+        Ok("mc") => vec![ProfileModel::Mc],
+        Ok("qd") => vec![ProfileModel::Qd],
+        _ => vec![ProfileModel::Qd, ProfileModel::Mc],
+    };
+    for pm in models.iter().copied() {
         let model = model_for(pm, Some(1.0), &data_dir()).unwrap();
         let fit = fit_pigments(model.as_ref(), &db, &PigmentFitOptions::default()).unwrap();
         println!(
@@ -152,12 +260,32 @@ fn full_validation_meets_the_issue_targets() {
             recovery_table(&fit.set, &t)
         );
         let ctx = LocalContext::with_fits(&db, fit.sample_fits.clone());
-        rows.extend(run_measured(model.as_ref(), &t, &fit.set, Some(&ctx), &measured).unwrap());
+        // VALIDATION_TRUE_SET=1: recipes with the ground truth instead of the fitted set (what
+        // the pigment fit costs; error budget).
+        let set = if std::env::var("VALIDATION_TRUE_SET").as_deref() == Ok("1") {
+            println!("recipes with the TRUE pigment set (VALIDATION_TRUE_SET=1)");
+            t.clone()
+        } else if let Ok(list) = std::env::var("VALIDATION_TRUE_PIGMENTS") {
+            // VALIDATION_TRUE_PIGMENTS=white,base: the fitted set with these taken from the truth.
+            let mut set = fit.set.clone();
+            for p in list.split(',') {
+                set.pigments.insert(p.to_string(), t.pigments[p].clone());
+            }
+            println!("recipes with the fitted set, {list} from the truth");
+            set
+        } else {
+            fit.set.clone()
+        };
+        rows.extend(run_measured(model.as_ref(), &t, &set, Some(&ctx), &measured).unwrap());
         println!("{pm} done at {:.0} s", start.elapsed().as_secs_f64());
     }
     println!("{}", table(&rows));
     println!("{}", side_by_side(&rows));
     let s = summarise(&rows);
+    if models.len() < 2 {
+        println!("one model only (VALIDATION_MODELS): no assertions");
+        return;
+    }
     let get = |pm: ProfileModel, group: &str, method: &str| {
         s.iter()
             .find(|x| x.profile_model == pm && x.group == group && x.method == method)
