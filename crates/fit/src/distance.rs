@@ -49,7 +49,7 @@ pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
 /// with eq. 7's absolute difference a dark dilution sample (rho' ~ 0.03) contributes almost
 /// nothing beyond its profile, and the scattering of strongly absorbing pigments is left
 /// undetermined (black's sigma_s off by -100 % to +70 % in the validation benchmark, within
-/// +-16 % with this term). w0 sets the balance against E: with N profile points of 1 % noise
+/// 8 % with this term). w0 sets the balance against E: with N profile points of 1 % noise
 /// (1/3 % on the cube roots) and 0.1 % on rho, noise alone gives w0 ~ 11 / N, 0.1-0.5 for our
 /// fit ranges; the profile model's own (correlated) error makes E count less, so more. The
 /// validation benchmark's scan over 0.01-10 (issue 12's note) is flat between 0.3 and 1 and

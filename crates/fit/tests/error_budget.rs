@@ -167,8 +167,9 @@ fn budget_profile_distance_at_the_truth() {
 }
 
 /// Both models with the true pigments (no pigment-fit error) on all 23 targets, global method,
-/// device noise on: what model and table errors cost. `TINTLAB_REFLECTANCE_WEIGHT` sets the
-/// weight of eq. 7's reflectance term (default 1, the paper's).
+/// device noise on: what model and table errors cost. `TINTLAB_REFLECTANCE_TERM` and
+/// `TINTLAB_REFLECTANCE_WEIGHT` set the reflectance term and its weight w0 (default relative,
+/// 0.5; see `tintlab_fit::distance`).
 #[test]
 #[ignore = "minutes of Monte Carlo; see module docs"]
 fn budget_true_pigments_both_models() {
@@ -461,8 +462,9 @@ fn budget_reflectance_floor() {
 /// setting and every other setting reuses them.
 /// - `BUDGET_PHOTONS` (default 100000): profile and comparison photons per band;
 ///   `BUDGET_REFLECTANCE_PHOTONS` (default the same): the measured reflectance's photons (a);
-/// - `BUDGET_WEIGHTS` (default "1"): eq. 7's reflectance weights to scan (d), applied to the
-///   pigment fit too when the set is fitted;
+/// - `BUDGET_WEIGHTS` (default "1"): weights w0 of the reflectance term to scan (d), applied to
+///   the pigment fit too when the set is fitted (the term is `TINTLAB_REFLECTANCE_TERM`'s,
+///   relative by default; session 3's scan used `absolute`);
 /// - `BUDGET_PIGMENTS` = `true` (default, Table 1), `fitted` (fitted from the Monte Carlo
 ///   dilution database by the same model, as the full validation does) or `both` (c);
 /// - `BUDGET_DEVICE_NOISE` = `on` (default, the validation's 0.1 % on rho and 1 % per profile

@@ -10,6 +10,17 @@
 //! targets without device noise, as the paper's path-traced targets; `TINTLAB_FIT_DATA=DIR`
 //! takes the tables from DIR/tables), and asserts the issues' targets after printing every
 //! table.
+//!
+//! Knobs for experiments and the error budget (none changes the default run):
+//! - `VALIDATION_CACHE=DIR` keeps the database and the measured targets in DIR and reuses them,
+//!   so a fit or recipe change is re-validated in about a minute instead of 15;
+//! - `VALIDATION_SEED=N` another realisation of all the Monte Carlo (default 1);
+//! - `VALIDATION_DB_PHOTONS=RHO,PROFILE` the database's photons per band (default 50000,50000);
+//! - `VALIDATION_MODELS=mc|qd` one model only (no assertions then);
+//! - `VALIDATION_TRUE_SET=1` recipes with the ground-truth pigments, `VALIDATION_TRUE_PIGMENTS=
+//!   white,base` with those pigments of the fitted set replaced by the truth;
+//! - `TINTLAB_REFLECTANCE_TERM=absolute|relative` and `TINTLAB_REFLECTANCE_WEIGHT=W0` the
+//!   reflectance term of every fit (see `tintlab_fit::distance`).
 
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
 use tintlab_fit::forward::{model_for, workspace_data_dir, ProfileModel};
@@ -226,10 +237,11 @@ fn full_validation_meets_the_issue_targets() {
         }
     };
     println!(
-        "reflectance weight of eq. 7: {} (TINTLAB_REFLECTANCE_WEIGHT); targets' reflectance \
+        "reflectance term {}, w0 {} (TINTLAB_REFLECTANCE_TERM, TINTLAB_REFLECTANCE_WEIGHT); targets' reflectance \
          {rho_photons} photons (VALIDATION_REFLECTANCE_PHOTONS), profiles and comparison {photons} \
          (VALIDATION_PHOTONS); device noise on the targets {} (VALIDATION_DEVICE_NOISE=0: off); \
          tables from {}",
+        tintlab_fit::distance::reflectance_term(),
         tintlab_fit::distance::default_reflectance_weight(),
         if device_noise {
             "0.1 % on rho, 1 % per profile value"
