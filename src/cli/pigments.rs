@@ -250,6 +250,12 @@ pub struct SimulateDatabaseArgs {
     /// "Measure" with the forward model instead of Monte Carlo (fast, model-consistent).
     #[arg(long)]
     pub model_only: bool,
+    /// Repeat every colour dilution set at these further white mass fractions (comma list, e.g.
+    /// 0.003 = 0.3 %), besides the paper's 0.05 %: not the paper's design, but one extra level
+    /// near the white load of the targets more than halves the validation's reflectance error
+    /// (README, "Reflectance term").
+    #[arg(long, value_name = "FRACTION", value_delimiter = ',')]
+    pub extra_white: Vec<f64>,
     /// The forward model of the concentration rule (and of --model-only).
     #[command(flatten)]
     pub model: ModelArgs,
@@ -280,8 +286,17 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
             seed: a.seed,
             ..MeasureSpec::default()
         },
+        extra_white_fractions: a.extra_white.clone(),
         ..DilutionSpec::default()
     };
+    for &w in &a.extra_white {
+        if !(w.is_finite() && w > 0.0 && w < truth.max_total_fraction) {
+            anyhow::bail!(
+                "--extra-white {w}: give white mass fractions between 0 and the cure limit {} (0.003 = 0.3 %)",
+                truth.max_total_fraction
+            );
+        }
+    }
     let t = std::time::Instant::now();
     let db = simulate_database(model.as_ref(), &truth, &spec)?;
     db.write(&a.out)?;

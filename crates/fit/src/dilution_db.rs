@@ -28,6 +28,10 @@ use crate::synth::{measure_by_mc, measure_by_model, slabs_of, MeasureSpec};
 pub struct DilutionSpec {
     /// White in every colour dilution set (mass fraction; the paper's 0.05 %).
     pub white_fraction: f64,
+    /// Further white fractions at which every colour dilution set is repeated with the same
+    /// colour concentrations (not the paper's design; empty by default). A second white level
+    /// ties each pigment's coefficients to white's at the white loads targets have.
+    pub extra_white_fractions: Vec<f64>,
     /// White-only set: concentrations from `white_fraction` up to this (then the length rule).
     pub white_max: f64,
     pub levels: usize,
@@ -49,6 +53,7 @@ impl Default for DilutionSpec {
     fn default() -> Self {
         DilutionSpec {
             white_fraction: 0.0005,
+            extra_white_fractions: Vec::new(),
             white_max: 0.01,
             levels: 5,
             min_reflectance_change: 0.02,
@@ -233,6 +238,22 @@ pub fn plan_dilutions(
                 thickness_mm: thickness_for(set, &f, spec)?,
                 fractions: f,
             });
+            for &w in &spec.extra_white_fractions {
+                if !(w > 0.0 && w + c <= set.max_total_fraction) {
+                    return Err(FitError::Invalid(format!(
+                        "extra white fraction {w}: give a mass fraction > 0 that leaves room for {p} at {c} under the cure limit {}",
+                        set.max_total_fraction
+                    )));
+                }
+                let f: BTreeMap<String, f64> =
+                    [("white".to_string(), w), (p.to_string(), c)].into();
+                out.push(PlannedSample {
+                    name: format!("{p}-{:.5}%-white-{:.3}%", c * 100.0, w * 100.0),
+                    set: p.to_string(),
+                    thickness_mm: thickness_for(set, &f, spec)?,
+                    fractions: f,
+                });
+            }
         }
     }
     Ok(out)

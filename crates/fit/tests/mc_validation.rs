@@ -16,6 +16,8 @@
 //!   so a fit or recipe change is re-validated in about a minute instead of 15;
 //! - `VALIDATION_SEED=N` another realisation of all the Monte Carlo (default 1);
 //! - `VALIDATION_DB_PHOTONS=RHO,PROFILE` the database's photons per band (default 50000,50000);
+//! - `VALIDATION_DB_EXTRA_WHITE=0.003` every colour dilution set repeated at 0.3 % white too
+//!   (`simulate database --extra-white`; not the paper's design);
 //! - `VALIDATION_MODELS=mc|qd` one model only (no assertions then);
 //! - `VALIDATION_TRUE_SET=1` recipes with the ground-truth pigments, `VALIDATION_TRUE_PIGMENTS=
 //!   white,base` with those pigments of the fitted set replaced by the truth;
@@ -179,13 +181,22 @@ fn full_validation_meets_the_issue_targets() {
         db_spec.measure.reflectance_photons = r.parse().unwrap();
         db_spec.measure.profile_photons = p.parse().unwrap();
     }
+    // VALIDATION_DB_EXTRA_WHITE=0.003[,..]: every colour set repeated at these white fractions.
+    let extra_white = std::env::var("VALIDATION_DB_EXTRA_WHITE").ok();
+    if let Some(v) = &extra_white {
+        db_spec.extra_white_fractions = v.split(',').map(|x| x.parse().unwrap()).collect();
+    }
+    let db_tag = match &extra_white {
+        Some(v) => format!("{seed_tag}-xw{v}"),
+        None => seed_tag.clone(),
+    };
     println!(
         "database photons per band: reflectance {}, profile {} (VALIDATION_DB_PHOTONS)",
         db_spec.measure.reflectance_photons, db_spec.measure.profile_photons
     );
     let db_file = cache.as_ref().map(|d| match &db_photons {
-        None => d.join(format!("database{seed_tag}.json")),
-        Some(v) => d.join(format!("database-{}{seed_tag}.json", v.replace(',', "-"))),
+        None => d.join(format!("database{db_tag}.json")),
+        Some(v) => d.join(format!("database-{}{db_tag}.json", v.replace(',', "-"))),
     });
     let db = match &db_file {
         Some(f) if f.exists() => tintlab_fit::database::Database::read(f).unwrap(),

@@ -1,0 +1,91 @@
+//! `simulate database --extra-white`: every colour dilution set repeated at further white
+//! fractions (same colour concentrations), which the pigment fit takes as part of that
+//! pigment's set; bad fractions refused.
+
+mod support;
+
+use support::cli::{fails, json};
+
+fn samples(db: &str) -> Vec<serde_json::Value> {
+    let d: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(db).unwrap()).unwrap();
+    d["samples"].as_array().unwrap().clone()
+}
+
+#[test]
+fn colour_sets_are_repeated_at_the_extra_white_levels() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).display().to_string();
+    let sim = |out: &str, extra: Option<&str>| {
+        let mut args = vec![
+            "simulate",
+            "database",
+            "--pigments",
+            "data/pigments/papas2013-table1.json",
+            "--out",
+            out,
+            "--model-only",
+            "--levels",
+            "3",
+            "--json",
+        ];
+        if let Some(e) = extra {
+            args.extend(["--extra-white", e]);
+        }
+        json(&args);
+        samples(out)
+    };
+    let (plain_db, extra_db) = (p("plain.json"), p("extra.json"));
+    let plain = sim(&plain_db, None);
+    let extra = sim(&extra_db, Some("0.003,0.001"));
+    let colour = |s: &serde_json::Value| s["set"] != "white";
+    let n_colour = plain.iter().filter(|s| colour(s)).count();
+    assert_eq!(n_colour, 5 * 3, "five colour pigments at three levels");
+    assert_eq!(extra.len(), plain.len() + 2 * n_colour);
+    for base in plain.iter().filter(|s| colour(s)) {
+        let pigment = base["set"].as_str().unwrap();
+        let c = base["fractions"][pigment].as_f64().unwrap();
+        assert_eq!(base["fractions"]["white"], 0.0005);
+        for w in [0.003, 0.001] {
+            let twin = extra
+                .iter()
+                .find(|s| {
+                    s["set"] == pigment
+                        && s["fractions"][pigment] == c
+                        && s["fractions"]["white"] == w
+                })
+                .unwrap_or_else(|| panic!("{pigment} {c} at white {w} missing"));
+            assert_eq!(twin["fractions"].as_object().unwrap().len(), 2, "{twin}");
+        }
+    }
+    // The pigment fit takes the repeated sets (only white besides the colour) as dilution sets.
+    let fit = json(&[
+        "pigments",
+        "fit",
+        &extra_db,
+        "--out",
+        &p("set.json"),
+        "--json",
+    ]);
+    assert_eq!(fit["samples"].as_array().unwrap().len(), extra.len());
+}
+
+#[test]
+fn bad_extra_white_fractions_are_refused() {
+    for bad in ["0", "-0.001", "0.2", "nan"] {
+        let arg = format!("--extra-white={bad}");
+        let e = fails(&[
+            "simulate",
+            "database",
+            "--pigments",
+            "data/pigments/papas2013-table1.json",
+            "--out",
+            "/tmp/never-written-extra-white.json",
+            "--model-only",
+            &arg,
+        ]);
+        assert!(
+            e.contains("--extra-white") || e.contains("extra-white"),
+            "{bad}: {e}"
+        );
+    }
+}
