@@ -89,3 +89,21 @@ fn bad_extra_white_fractions_are_refused() {
         );
     }
 }
+
+#[test]
+fn bench_validate_refuses_extra_white_with_a_given_database() {
+    let e = fails(&[
+        "bench",
+        "validate",
+        "--database",
+        "data/examples/measurement.json",
+        "--extra-white",
+        "0.003",
+    ]);
+    assert!(
+        e.contains("--extra-white") && e.contains("simulate database"),
+        "{e}"
+    );
+    let e = fails(&["bench", "validate", "--extra-white=0.5"]);
+    assert!(e.contains("cure limit"), "{e}");
+}

@@ -41,6 +41,10 @@ pub struct ValidateArgs {
     /// A database to fit the pigment set from (default: simulate one, about a minute).
     #[arg(long, value_name = "DB.json")]
     pub database: Option<PathBuf>,
+    /// When simulating the database: repeat every colour dilution set at these further white
+    /// mass fractions (as `simulate database --extra-white`; e.g. 0.003).
+    #[arg(long, value_name = "FRACTION", value_delimiter = ',')]
+    pub extra_white: Vec<f64>,
     /// Match with the ground truth set instead of a fitted one (isolates the optimiser).
     #[arg(long)]
     pub with_truth: bool,
@@ -93,11 +97,26 @@ fn validate(a: &ValidateArgs) -> Result<()> {
     } else {
         vec![chosen]
     };
+    if a.database.is_some() && !a.extra_white.is_empty() {
+        anyhow::bail!("--extra-white shapes a simulated database; it cannot change --database (make that one with `simulate database --extra-white`)");
+    }
+    for &w in &a.extra_white {
+        if !(w.is_finite() && w > 0.0 && w < truth.max_total_fraction) {
+            anyhow::bail!(
+                "--extra-white {w}: give white mass fractions between 0 and the cure limit {} (0.003 = 0.3 %)",
+                truth.max_total_fraction
+            );
+        }
+    }
     let db = match &a.database {
         Some(p) => Database::read(p)?,
         None => {
             let design = super::pigments::model_from(&a.model)?;
-            simulate_database(design.as_ref(), &truth, &DilutionSpec::default())?
+            let spec = DilutionSpec {
+                extra_white_fractions: a.extra_white.clone(),
+                ..DilutionSpec::default()
+            };
+            simulate_database(design.as_ref(), &truth, &spec)?
         }
     };
     let mut targets = standard_targets();
