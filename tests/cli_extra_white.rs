@@ -4,39 +4,20 @@
 
 mod support;
 
-use support::cli::{fails, json};
-
-fn samples(db: &str) -> Vec<serde_json::Value> {
-    let d: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(db).unwrap()).unwrap();
-    d["samples"].as_array().unwrap().clone()
-}
+use support::cli::{fails, json, model_only_database};
 
 #[test]
 fn colour_sets_are_repeated_at_the_extra_white_levels() {
     let dir = tempfile::tempdir().unwrap();
     let p = |n: &str| dir.path().join(n).display().to_string();
-    let sim = |out: &str, extra: Option<&str>| {
-        let mut args = vec![
-            "simulate",
-            "database",
-            "--pigments",
-            "data/pigments/papas2013-table1.json",
-            "--out",
-            out,
-            "--model-only",
-            "--levels",
-            "3",
-            "--json",
-        ];
-        if let Some(e) = extra {
-            args.extend(["--extra-white", e]);
-        }
-        json(&args);
-        samples(out)
-    };
+    let samples = |d: serde_json::Value| d["samples"].as_array().unwrap().clone();
     let (plain_db, extra_db) = (p("plain.json"), p("extra.json"));
-    let plain = sim(&plain_db, None);
-    let extra = sim(&extra_db, Some("0.003,0.001"));
+    let plain = samples(model_only_database(&plain_db, "3", &[]));
+    let extra = samples(model_only_database(
+        &extra_db,
+        "3",
+        &["--extra-white", "0.003,0.001"],
+    ));
     let colour = |s: &serde_json::Value| s["set"] != "white";
     let n_colour = plain.iter().filter(|s| colour(s)).count();
     assert_eq!(n_colour, 5 * 3, "five colour pigments at three levels");

@@ -15,7 +15,7 @@ mod support;
 
 use std::path::Path;
 
-use support::cli::{fails_with, json};
+use support::cli::{fails_with, json, model_only_database};
 
 use tintlab_fit::forward::{model_for, ProfileModel, SlabBand};
 use tintlab_measure::simulate::{render_capture, DeviceSim, OutputFormat, SimOptions};
@@ -288,24 +288,7 @@ fn pigments_fit_takes_the_fibre_its_measurements_record() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("db.json");
     let dbs = db.display().to_string();
-    json(&[
-        "simulate",
-        "database",
-        "--pigments",
-        "data/pigments/papas2013-table1.json",
-        "--out",
-        &dbs,
-        "--model-only",
-        "--levels",
-        "2",
-        "--profile-model",
-        "qd",
-        "--fibre-mm",
-        "0",
-        "--json",
-    ]);
-    let mut doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&db).unwrap()).unwrap();
+    let mut doc = model_only_database(&dbs, "2", &["--profile-model", "qd", "--fibre-mm", "0"]);
     let set_fibre = |doc: &mut serde_json::Value, first: f64, rest: f64| {
         for (k, s) in doc["samples"]
             .as_array_mut()

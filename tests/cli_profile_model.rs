@@ -5,7 +5,7 @@ mod support;
 
 use std::path::Path;
 
-use support::cli::{fails, json};
+use support::cli::{fails, json, model_only_database};
 
 #[test]
 fn every_fitting_command_records_its_profile_model() {
@@ -30,20 +30,7 @@ fn every_fitting_command_records_its_profile_model() {
         // Database, pigment fit, recipe.
         let db = p(&format!("db-{pm}.json"));
         let set = p(&format!("set-{pm}.json"));
-        json(&[
-            "simulate",
-            "database",
-            "--pigments",
-            "data/pigments/papas2013-table1.json",
-            "--out",
-            &db,
-            "--model-only",
-            "--levels",
-            "3",
-            "--profile-model",
-            pm,
-            "--json",
-        ]);
+        let d = model_only_database(&db, "3", &["--profile-model", pm]);
         let fit = json(&[
             "pigments",
             "fit",
@@ -55,8 +42,6 @@ fn every_fitting_command_records_its_profile_model() {
             "--json",
         ]);
         assert_eq!(fit["profile_model"], pm);
-        let d: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&db).unwrap()).unwrap();
         let target = p(&format!("target-{pm}.json"));
         std::fs::write(&target, d["samples"][8]["measurement"].to_string()).unwrap();
         let r = json(&[

@@ -4,7 +4,7 @@
 
 mod support;
 
-use support::cli::{fails, json};
+use support::cli::{fails, json, model_only_database};
 
 fn measure_fit(term: Option<&str>) -> serde_json::Value {
     let mut args = vec!["measure", "fit", "data/examples/measurement.json", "--json"];
@@ -60,18 +60,7 @@ fn pigment_fits_and_recipes_record_it() {
     let dir = tempfile::tempdir().unwrap();
     let p = |n: &str| dir.path().join(n).display().to_string();
     let (db, set) = (p("db.json"), p("set.json"));
-    json(&[
-        "simulate",
-        "database",
-        "--pigments",
-        "data/pigments/papas2013-table1.json",
-        "--out",
-        &db,
-        "--model-only",
-        "--levels",
-        "3",
-        "--json",
-    ]);
+    let d = model_only_database(&db, "3", &[]);
     let fit = json(&[
         "pigments",
         "fit",
@@ -83,8 +72,6 @@ fn pigment_fits_and_recipes_record_it() {
         "--json",
     ]);
     assert_eq!(fit["reflectance_term"], "absolute", "{fit}");
-    let d: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&db).unwrap()).unwrap();
     let target = p("target.json");
     std::fs::write(&target, d["samples"][8]["measurement"].to_string()).unwrap();
     for term in ["relative", "absolute"] {

@@ -263,6 +263,18 @@ pub struct SimulateDatabaseArgs {
     pub json: bool,
 }
 
+/// `--extra-white` fractions must be mass fractions inside the cure limit.
+pub fn check_extra_white(fractions: &[f64], max_total_fraction: f64) -> Result<()> {
+    for &w in fractions {
+        if !(w.is_finite() && w > 0.0 && w < max_total_fraction) {
+            anyhow::bail!(
+                "--extra-white {w}: give white mass fractions between 0 and the cure limit {max_total_fraction} (0.003 = 0.3 %)"
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
     if a.levels < 2 {
         anyhow::bail!(
@@ -289,14 +301,7 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
         extra_white_fractions: a.extra_white.clone(),
         ..DilutionSpec::default()
     };
-    for &w in &a.extra_white {
-        if !(w.is_finite() && w > 0.0 && w < truth.max_total_fraction) {
-            anyhow::bail!(
-                "--extra-white {w}: give white mass fractions between 0 and the cure limit {} (0.003 = 0.3 %)",
-                truth.max_total_fraction
-            );
-        }
-    }
+    check_extra_white(&a.extra_white, truth.max_total_fraction)?;
     let t = std::time::Instant::now();
     let db = simulate_database(model.as_ref(), &truth, &spec)?;
     db.write(&a.out)?;

@@ -100,14 +100,7 @@ fn validate(a: &ValidateArgs) -> Result<()> {
     if a.database.is_some() && !a.extra_white.is_empty() {
         anyhow::bail!("--extra-white shapes a simulated database; it cannot change --database (make that one with `simulate database --extra-white`)");
     }
-    for &w in &a.extra_white {
-        if !(w.is_finite() && w > 0.0 && w < truth.max_total_fraction) {
-            anyhow::bail!(
-                "--extra-white {w}: give white mass fractions between 0 and the cure limit {} (0.003 = 0.3 %)",
-                truth.max_total_fraction
-            );
-        }
-    }
+    super::pigments::check_extra_white(&a.extra_white, truth.max_total_fraction)?;
     let db = match &a.database {
         Some(p) => Database::read(p)?,
         None => {

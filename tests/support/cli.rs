@@ -79,6 +79,28 @@ pub fn json(args: &[&str]) -> serde_json::Value {
     serde_json::from_str(&ok(args)).expect("one JSON document on stdout")
 }
 
+/// `simulate database --model-only` from Table 1 into `out` with `levels` per colour set and
+/// `extra` options; returns the written database document.
+#[allow(dead_code)]
+pub fn model_only_database(out: &str, levels: &str, extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "simulate",
+        "database",
+        "--pigments",
+        "data/pigments/papas2013-table1.json",
+        "--out",
+        out,
+        "--model-only",
+        "--levels",
+        levels,
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    json(&args);
+    serde_json::from_str(&std::fs::read_to_string(out).expect("the database was written"))
+        .expect("the database is JSON")
+}
+
 pub fn fails(args: &[&str]) -> String {
     failed(args, run(args))
 }

@@ -52,7 +52,7 @@ pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
 /// 8 % with this term). w0 sets the balance against E: with N profile points of 1 % noise
 /// (1/3 % on the cube roots) and 0.1 % on rho, noise alone gives w0 ~ 11 / N, 0.1-0.5 for our
 /// fit ranges; the profile model's own (correlated) error makes E count less, so more. The
-/// validation benchmark's scan over 0.01-10 (issue 12's note) is flat between 0.3 and 1 and
+/// validation benchmark's scan over 0.01-10 (README, "Profile model") is flat between 0.3 and 1 and
 /// poor outside; 0.5 sits in the middle.
 pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 0.5;
 
