@@ -130,6 +130,16 @@ pub fn default_reflectance_weight() -> f64 {
         .unwrap_or_else(|| reflectance_term().default_w0())
 }
 
+/// `TINTLAB_RECIPE_REFLECTANCE_WEIGHT=W0` (an experiment knob of the validation's error budget):
+/// the w0 of the recipe's band targets alone (eq. 14, also inside local refinement), the pigment
+/// and sample fits keeping [`default_reflectance_weight`]. Unset: `None`, the default.
+pub fn recipe_reflectance_weight() -> Option<f64> {
+    std::env::var("TINTLAB_RECIPE_REFLECTANCE_WEIGHT")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|w| w.is_finite() && *w > 0.0)
+}
+
 /// Trapezoid weights over the (increasing) radii, normalised to sum to one.
 pub fn trapezoid_weights(r: &[f64]) -> Vec<f64> {
     let n = r.len();

@@ -278,9 +278,17 @@ pub fn optimise_recipe(
 
 /// The band targets of a measurement, in `BANDS` order.
 pub fn band_targets(target: &Measurement) -> Result<Vec<BandTarget>> {
+    let w0 = crate::distance::recipe_reflectance_weight();
     BANDS
         .iter()
-        .map(|b| BandTarget::from_band(target.band(*b), target.reflectance_convention))
+        .map(|b| {
+            let mut t = BandTarget::from_band(target.band(*b), target.reflectance_convention)?;
+            if let Some(w0) = w0 {
+                t.reflectance_weight =
+                    crate::distance::reflectance_term().weight(w0, t.reflectance);
+            }
+            Ok(t)
+        })
         .collect()
 }
 

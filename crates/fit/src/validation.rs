@@ -463,9 +463,23 @@ pub fn summarise(rows: &[ValidationRow]) -> Vec<Summary> {
 pub fn summary_text(rows: &[ValidationRow]) -> String {
     let mut s = String::new();
     for m in summarise(rows) {
+        // A group without dark or thin targets has no means for them (NaN, JSON null).
+        let dark_or_thin = if m.dark_or_thin_reflectance_error_percent.is_nan() {
+            "no dark or thin targets".to_string()
+        } else {
+            format!(
+                "dark or thin: {:.3} %, {:.2} %",
+                m.dark_or_thin_reflectance_error_percent, m.dark_or_thin_mfp_error_percent
+            )
+        };
         s += &format!(
-            "{} {} {}: {} targets, mean rho error {:.3} %, mean mfp error {:.2} % (dark or thin: {:.3} %, {:.2} %)\n",
-            m.profile_model, m.group, m.method, m.targets, m.mean_reflectance_error_percent, m.mean_mfp_error_percent, m.dark_or_thin_reflectance_error_percent, m.dark_or_thin_mfp_error_percent
+            "{} {} {}: {} targets, mean rho error {:.3} %, mean mfp error {:.2} % ({dark_or_thin})\n",
+            m.profile_model,
+            m.group,
+            m.method,
+            m.targets,
+            m.mean_reflectance_error_percent,
+            m.mean_mfp_error_percent,
         );
     }
     s

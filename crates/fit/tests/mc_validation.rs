@@ -18,11 +18,14 @@
 //! - `VALIDATION_DB_PHOTONS=RHO,PROFILE` the database's photons per band (default 50000,50000);
 //! - `VALIDATION_DB_EXTRA_WHITE=0.003` every colour dilution set repeated at 0.3 % white too
 //!   (`simulate database --extra-white`; not the paper's design);
+//! - `VALIDATION_DB_MODEL_ONLY=1` the database measured by the Monte Carlo profile model itself
+//!   (no model error in the pigment fit); `VALIDATION_DB_RHO=model` only its reflectances;
 //! - `VALIDATION_MODELS=mc|qd` one model only (no assertions then);
 //! - `VALIDATION_TRUE_SET=1` recipes with the ground-truth pigments, `VALIDATION_TRUE_PIGMENTS=
 //!   white,base` with those pigments of the fitted set replaced by the truth;
 //! - `TINTLAB_REFLECTANCE_TERM=absolute|relative` and `TINTLAB_REFLECTANCE_WEIGHT=W0` the
-//!   reflectance term of every fit (see `tintlab_fit::distance`).
+//!   reflectance term of every fit (see `tintlab_fit::distance`), `TINTLAB_RECIPE_REFLECTANCE_WEIGHT
+//!   =W0` the recipes' w0 alone.
 
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
 use tintlab_fit::forward::{model_for, workspace_data_dir, ProfileModel};
@@ -186,9 +189,20 @@ fn full_validation_meets_the_issue_targets() {
     if let Some(v) = &extra_white {
         db_spec.extra_white_fractions = v.split(',').map(|x| x.parse().unwrap()).collect();
     }
-    let db_tag = match &extra_white {
+    let mut db_tag = match &extra_white {
         Some(v) => format!("{seed_tag}-xw{v}"),
         None => seed_tag.clone(),
+    };
+    // VALIDATION_DB_MODEL_ONLY=1: the database "measured" by the MC-profile forward model itself
+    // (its table and profile tables) instead of Monte Carlo: the pigment fit then sees no
+    // model error, which separates model error from identifiability (error budget).
+    let db_model_only = std::env::var("VALIDATION_DB_MODEL_ONLY").as_deref() == Ok("1");
+    let design = if db_model_only {
+        db_spec.monte_carlo = false;
+        db_tag.push_str("-model");
+        model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap()
+    } else {
+        design
     };
     println!(
         "database photons per band: reflectance {}, profile {} (VALIDATION_DB_PHOTONS)",
@@ -208,6 +222,34 @@ fn full_validation_meets_the_issue_targets() {
             }
             db
         }
+    };
+    // VALIDATION_DB_RHO=model: every database reflectance replaced by the Monte Carlo profile
+    // model's own at the true coefficients (profiles stay Monte Carlo): how much of the pigment
+    // fit's error comes from the reflectance table rather than the profiles (error budget).
+    let db = if std::env::var("VALIDATION_DB_RHO").as_deref() == Ok("model") {
+        let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
+        let mut db = db;
+        for s in &mut db.samples {
+            let slabs = tintlab_fit::synth::slabs_of(
+                &t.mix(&s.fractions).unwrap(),
+                s.measurement.thickness_mm,
+                t.eta,
+            );
+            for (b, bm) in s.measurement.bands.values_mut().enumerate() {
+                let p = mc
+                    .predict(
+                        &slabs[b],
+                        tintlab_measure::ReflectanceConvention::Device45_0,
+                        &[1.0],
+                    )
+                    .unwrap();
+                bm.reflectance = p.reflectance;
+            }
+        }
+        println!("database reflectances from the model (VALIDATION_DB_RHO=model)");
+        db
+    } else {
+        db
     };
     // The measured reflectance's own noise enters the recipe in full (see
     // `measure_targets_split`): 4M photons give a 0.03-0.05 % SE; the profile and the
@@ -253,7 +295,13 @@ fn full_validation_meets_the_issue_targets() {
          (VALIDATION_PHOTONS); device noise on the targets {} (VALIDATION_DEVICE_NOISE=0: off); \
          tables from {}",
         tintlab_fit::distance::reflectance_term(),
-        tintlab_fit::distance::default_reflectance_weight(),
+        match tintlab_fit::distance::recipe_reflectance_weight() {
+            Some(w) => format!(
+                "{}, recipes {w} (TINTLAB_RECIPE_REFLECTANCE_WEIGHT)",
+                tintlab_fit::distance::default_reflectance_weight()
+            ),
+            None => tintlab_fit::distance::default_reflectance_weight().to_string(),
+        },
         if device_noise {
             "0.1 % on rho, 1 % per profile value"
         } else {
@@ -281,6 +329,21 @@ fn full_validation_meets_the_issue_targets() {
             model.name(),
             fit.seconds,
             recovery_table(&fit.set, &t)
+        );
+        // The base's coefficients are below the table's 1 /mm cut-off: absolute values.
+        let (fb, tb) = (&fit.set.pigments["base"], &t.pigments["base"]);
+        println!(
+            "base sigma_s fit {:?} true {:?}\nbase sigma_a fit {:?} true {:?} (1/mm)",
+            fb.sigma_s
+                .iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>(),
+            tb.sigma_s,
+            fb.sigma_a
+                .iter()
+                .map(|v| format!("{v:.5}"))
+                .collect::<Vec<_>>(),
+            tb.sigma_a
         );
         let ctx = LocalContext::with_fits(&db, fit.sample_fits.clone());
         // VALIDATION_TRUE_SET=1: recipes with the ground truth instead of the fitted set (what
