@@ -87,6 +87,18 @@ pub struct BuildArgs {
     /// Largest optical-thickness node of the fine region (`inf` includes the semi-infinite one).
     #[arg(long = "fine-tau-max", default_value_t = f64::INFINITY, value_parser = parse_thickness, requires = "fine_se")]
     pub fine_tau_max: f64,
+    /// Photons every normal-beam cell of the fine region runs at least, for its radial profile
+    /// (bright thick cells otherwise stop at 32k photons, 2-4.5 % noise per profile entry).
+    #[arg(
+        long = "fine-profile-min-photons",
+        default_value_t = 0,
+        requires = "fine_se"
+    )]
+    pub fine_profile_min_photons: u64,
+    /// With --base: copy every cell outside the fine region from the base file (profiles
+    /// included) and simulate only the fine region.
+    #[arg(long = "keep-outside-fine", requires_all = ["base", "fine_se"])]
+    pub keep_outside_fine: bool,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -239,7 +251,9 @@ fn build(a: &BuildArgs) -> Result<()> {
             tau_min: a.fine_tau_min,
             tau_max: a.fine_tau_max,
             target_relative_se: se,
+            profile_min_photons: a.fine_profile_min_photons,
         }),
+        keep_outside_fine: a.keep_outside_fine,
         ..BuildSpec::default()
     };
     let out_dir = a

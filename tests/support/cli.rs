@@ -133,7 +133,7 @@ pub fn fails_db(db: &Path, args: &[&str]) -> String {
 /// or appended when the base has no such flag: one command line per table row.
 pub fn with_options<'a>(base: &[&'a str], changes: &[&'a str]) -> Vec<&'a str> {
     assert!(
-        changes.len() % 2 == 0,
+        changes.len().is_multiple_of(2),
         "changes come in --flag value pairs: {changes:?}"
     );
     let mut args = base.to_vec();

@@ -558,7 +558,7 @@ impl Machine {
                     });
                     return Effect::None;
                 }
-                if !(grams > 0.0) {
+                if grams.is_nan() || grams <= 0.0 {
                     self.notices.push(format!(
                         "{grams:.3} g cannot be recorded: nothing was added"
                     ));

@@ -52,23 +52,13 @@ impl Default for GamutTolerance {
     }
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct RecipeOptions {
     /// Thickness of the part to make, mm (default: the target's).
     pub thickness_mm: Option<f64>,
     /// Cure limit on the total pigment mass fraction (default: the pigment set's).
     pub max_total_fraction: Option<f64>,
     pub tolerance: GamutTolerance,
-}
-
-impl Default for RecipeOptions {
-    fn default() -> Self {
-        RecipeOptions {
-            thickness_mm: None,
-            max_total_fraction: None,
-            tolerance: GamutTolerance::default(),
-        }
-    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]

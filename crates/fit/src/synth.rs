@@ -162,7 +162,7 @@ pub fn annulus_to_point(r_mm: &[f64], value: &[f64], std_error: &[f64], dr_mm: f
             );
             let mut used = 0;
             for j in lo..=hi {
-                if !(value[j] > 0.0) {
+                if value[j].is_nan() || value[j] <= 0.0 {
                     continue;
                 }
                 let rel = (std_error[j] / value[j]).max(1e-4);

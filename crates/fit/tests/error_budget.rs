@@ -474,6 +474,7 @@ fn budget_reflectance_floor() {
 ///   `BUDGET_DB_PROFILE_PHOTONS` (default 50000) its profile photons, `BUDGET_DB_NOISE=off`
 ///   without device noise; `BUDGET_PIGMENT_WEIGHT`: a fixed reflectance weight for the pigment
 ///   fit.
+///
 /// e.g. `BUDGET_WEIGHTS=1,10,100,1000 cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture budget_recipe_factors`
 #[test]
 #[ignore = "minutes of Monte Carlo; see module docs"]

@@ -19,7 +19,8 @@
 //! - `VALIDATION_DB_EXTRA_WHITE=0.003` every colour dilution set repeated at 0.3 % white too
 //!   (`simulate database --extra-white`; not the paper's design);
 //! - `VALIDATION_DB_MODEL_ONLY=1` the database measured by the Monte Carlo profile model itself
-//!   (no model error in the pigment fit); `VALIDATION_DB_RHO=model` only its reflectances;
+//!   (no model error in the pigment fit); `VALIDATION_DB_RHO=model` only its reflectances,
+//!   `VALIDATION_DB_PROFILE=model` only its profiles;
 //! - `VALIDATION_MODELS=mc|qd` one model only (no assertions then);
 //! - `VALIDATION_TRUE_SET=1` recipes with the ground-truth pigments, `VALIDATION_TRUE_PIGMENTS=
 //!   white,base` with those pigments of the fitted set replaced by the truth;
@@ -226,6 +227,34 @@ fn full_validation_meets_the_issue_targets() {
     // VALIDATION_DB_RHO=model: every database reflectance replaced by the Monte Carlo profile
     // model's own at the true coefficients (profiles stay Monte Carlo): how much of the pigment
     // fit's error comes from the reflectance table rather than the profiles (error budget).
+    // VALIDATION_DB_PROFILE=model: every database profile replaced by the model's own at the
+    // true coefficients on the same radii (reflectances stay Monte Carlo): the other half of the
+    // pigment fit's model error (error budget).
+    let db = if std::env::var("VALIDATION_DB_PROFILE").as_deref() == Ok("model") {
+        let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
+        let mut db = db;
+        for s in &mut db.samples {
+            let slabs = tintlab_fit::synth::slabs_of(
+                &t.mix(&s.fractions).unwrap(),
+                s.measurement.thickness_mm,
+                t.eta,
+            );
+            for (b, bm) in s.measurement.bands.values_mut().enumerate() {
+                let p = mc
+                    .predict(
+                        &slabs[b],
+                        tintlab_measure::ReflectanceConvention::Device45_0,
+                        &bm.profile.r_mm,
+                    )
+                    .unwrap();
+                bm.profile.value = p.profile;
+            }
+        }
+        println!("database profiles from the model (VALIDATION_DB_PROFILE=model)");
+        db
+    } else {
+        db
+    };
     let db = if std::env::var("VALIDATION_DB_RHO").as_deref() == Ok("model") {
         let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
         let mut db = db;

@@ -535,7 +535,7 @@ pub(crate) fn smooth_log_profile(g: &[f64], w: &[f64], q: f64, lambda_rel: f64) 
                 sum -= l[i][i - m] * l[j][j - m];
             }
             if d == 0 {
-                if !(sum > 0.0) {
+                if sum.is_nan() || sum <= 0.0 {
                     return g.to_vec();
                 }
                 l[i][0] = sum.sqrt();

@@ -221,9 +221,14 @@ pub struct KeptFromBase {
     /// Whether the radial profiles were copied.
     pub profiles: bool,
     /// Cells of the rebuilt convention outside the fine region copied from the base (identical
-    /// to a re-simulation: same simulator, seed and stopping rule).
+    /// to a re-simulation: same simulator, seed and stopping rule; or, with `outside_fine`,
+    /// whatever built them).
     #[serde(default)]
     pub reused_cells: usize,
+    /// Every cell outside the fine region was copied from the base, its profile included
+    /// (`BuildSpec::keep_outside_fine`): only the fine region was simulated.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub outside_fine: bool,
     /// The base file's own build record.
     pub base_build: Box<BuildInfo>,
 }

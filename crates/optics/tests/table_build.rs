@@ -193,6 +193,7 @@ fn rebuilding_one_convention_keeps_the_rest_and_meets_the_fine_region_target() {
         tau_min: 0.5,
         tau_max: 5.0,
         target_relative_se: 0.005,
+        profile_min_photons: 0,
     };
     let spec = BuildSpec {
         n_albedo: 6,
@@ -294,4 +295,88 @@ fn rebuilding_one_convention_keeps_the_rest_and_meets_the_fine_region_target() {
         ..spec
     };
     assert!(build(&coarse, None, &|_, _| {}).is_err());
+}
+
+#[test]
+fn a_fine_region_rebuild_can_keep_everything_else_and_run_more_profile_photons() {
+    use tintlab_optics::reflectance_table::{rebuild_convention, FineRegion};
+    let base = small();
+    let fine = FineRegion {
+        albedo_min: 0.9,
+        albedo_max: 1.0,
+        tau_min: 1.0,
+        tau_max: 10.0,
+        target_relative_se: 0.02,
+        profile_min_photons: 40_000,
+    };
+    let spec = BuildSpec {
+        n_albedo: 6,
+        albedo_max: 0.999,
+        n_tau: 5,
+        tau_min: 0.1,
+        tau_max_finite: 10.0,
+        target_relative_se: 0.02,
+        batch_photons: 512,
+        seed: 7,
+        fine: Some(fine),
+        keep_outside_fine: true,
+        ..BuildSpec::default()
+    };
+    let t =
+        rebuild_convention(base, Convention::NormalDiffuseSce, &spec, None, &|_, _| {}).unwrap();
+    let (new, old) = (
+        t.table(Convention::NormalDiffuseSce),
+        base.table(Convention::NormalDiffuseSce),
+    );
+    let (pn, po) = (t.profiles().unwrap(), base.profiles().unwrap());
+    let mut inside = 0;
+    for i in 0..6 {
+        for j in 0..5 {
+            let albedo = t.grid.albedo[i];
+            let tau_j = t.grid.optical_thickness[j].unwrap_or(f64::INFINITY);
+            if albedo >= 0.9 && (1.0..=10.0).contains(&tau_j) {
+                inside += 1;
+                // Simulated again, with the region's profile photons.
+                assert!(
+                    new.photons[i][j] >= 40_000,
+                    "cell {i},{j}: {}",
+                    new.photons[i][j]
+                );
+                assert_ne!(new.reflectance[i][j], old.reflectance[i][j], "cell {i},{j}");
+                let d = (new.reflectance[i][j] - old.reflectance[i][j]).abs();
+                assert!(d <= 5.0 * new.std_error[i][j].hypot(old.std_error[i][j]));
+            } else {
+                // Copied: totals and the radial profile, bit for bit.
+                assert_eq!(new.reflectance[i][j], old.reflectance[i][j], "cell {i},{j}");
+                assert_eq!(new.photons[i][j], old.photons[i][j]);
+                assert_eq!(
+                    pn.annulus_mean_per_mfp2[i][j], po.annulus_mean_per_mfp2[i][j],
+                    "profile of cell {i},{j}"
+                );
+            }
+        }
+    }
+    assert!(inside >= 2, "the test region must hold cells: {inside}");
+    let kept = t.build.kept_from_base.as_ref().unwrap();
+    assert!(kept.outside_fine);
+    assert_eq!(kept.reused_cells, 6 * 5 - inside);
+    assert_eq!(kept.conventions, vec![Convention::Device45_0]);
+    assert!(!kept.profiles, "the profiles were rebuilt (in the region)");
+    assert_eq!(
+        t.table(Convention::Device45_0),
+        base.table(Convention::Device45_0)
+    );
+    let back = ReflectanceTables::from_json(&t.to_json()).unwrap();
+    assert_eq!(back.build, t.build);
+    // Keeping the rest needs a fine region.
+    let no_region = BuildSpec { fine: None, ..spec };
+    let e = rebuild_convention(
+        base,
+        Convention::NormalDiffuseSce,
+        &no_region,
+        None,
+        &|_, _| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("fine region"), "{e}");
 }

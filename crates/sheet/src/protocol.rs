@@ -326,11 +326,8 @@ fn cell(
         c.text(x + 1.0, base, size, &t);
     };
     match col.field.get_ref().as_str() {
-        "step" => {
-            if row.first_of_step {
-                left(c, &row.step.id)
-            }
-        }
+        "step" if row.first_of_step => left(c, &row.step.id),
+        "step" => {}
         "container" => {
             if row.first_of_step {
                 // The label is copied onto the container: shrink it rather than cut it.

@@ -46,6 +46,11 @@ pub struct BuildSpec {
     /// A lower standard-error target inside one region of the grid (where fits need the table
     /// most, e.g. the validation targets' cells); `None`: `target_relative_se` everywhere.
     pub fine: Option<FineRegion>,
+    /// In a rebuild ([`rebuild_convention`]): copy every cell outside the fine region from the
+    /// base file, whatever stopping rule built it (its value, standard error, photon count and,
+    /// for the normal beam, its radial profile), and simulate only the fine region. Makes a
+    /// region finer without re-running the rest of the grid.
+    pub keep_outside_fine: bool,
 }
 
 /// A region of the grid built to a lower standard error than the rest. Dark and thin cells are
@@ -63,6 +68,15 @@ pub struct FineRegion {
     /// Relative standard error the region's cells stop at (below `target_relative_se`); the
     /// absolute floor scales down by the same ratio.
     pub target_relative_se: f64,
+    /// Photons every normal-beam cell of the region runs at least when it tallies profiles
+    /// (besides `BuildSpec::profile_min_photons`): the totals' stopping rule leaves bright thick
+    /// cells at 32k photons, a 2-4.5 % standard error per profile entry; 0 = no minimum.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub profile_min_photons: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 impl FineRegion {
@@ -111,6 +125,7 @@ impl Default for BuildSpec {
             profile_radii: Some(LogRadii::default()),
             profile_min_photons: 0,
             fine: None,
+            keep_outside_fine: false,
         }
     }
 }
@@ -175,19 +190,24 @@ fn simulate_cell(
     tau: Option<f64>,
     seed: u64,
 ) -> Result<Cell, OpticsError> {
-    let (rel_goal, floor) = match spec.fine {
+    let (rel_goal, floor, profile_min_photons) = match spec.fine {
         Some(f) if f.contains(slab.albedo, tau) => (
             f.target_relative_se,
             spec.absolute_se_floor * f.target_relative_se / spec.target_relative_se,
+            spec.profile_min_photons.max(f.profile_min_photons),
         ),
-        _ => (spec.target_relative_se, spec.absolute_se_floor),
+        _ => (
+            spec.target_relative_se,
+            spec.absolute_se_floor,
+            spec.profile_min_photons,
+        ),
     };
     let mut sim = Simulation::new(slab, source_of(c), None, None)?;
     let mut min_batches = spec.min_batches.max(2);
     if let (Convention::NormalDiffuseSce, Some(radii)) = (c, spec.profile_radii) {
         sim = sim.with_log_profile(radii.mc_grid())?;
         min_batches = min_batches
-            .max(spec.profile_min_photons.div_ceil(spec.batch_photons))
+            .max(profile_min_photons.div_ceil(spec.batch_photons))
             .min(spec.max_batches);
     }
     let mut tallies = Vec::new();
@@ -290,6 +310,26 @@ fn build_conventions(
     if let Some(r) = &spec.profile_radii {
         r.validate()?;
     }
+    if spec.keep_outside_fine {
+        let Some(b) = base else {
+            return Err(OpticsError::Other(
+                "table build: keeping the cells outside the fine region needs a base file (a rebuild)".into(),
+            ));
+        };
+        if spec.fine.is_none() {
+            return Err(OpticsError::Other(
+                "table build: keeping the cells outside the fine region needs a fine region".into(),
+            ));
+        }
+        let profiled =
+            conventions.contains(&Convention::NormalDiffuseSce) && spec.profile_radii.is_some();
+        if profiled && b.profiles.as_ref().map(|p| p.radii) != spec.profile_radii {
+            return Err(OpticsError::Other(
+                "table build: the base file's radial profiles are missing or on other radii; rebuild the whole convention"
+                    .into(),
+            ));
+        }
+    }
     let started = std::time::Instant::now();
     // Expensive cells (thick, high albedo) first, so the parallel tail is short.
     let mut cells: Vec<(Convention, usize, usize)> = conventions
@@ -325,8 +365,23 @@ fn build_conventions(
                 .fine
                 .is_some_and(|f| f.contains(slab.albedo, grid.tau_at(j)));
             let profiled = c == Convention::NormalDiffuseSce && spec.profile_radii.is_some();
-            let r = match reusable {
-                Some(b) if !in_fine && !profiled => {
+            let r = match (base, reusable) {
+                (Some(b), _) if spec.keep_outside_fine && !in_fine => {
+                    reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let t = b.table(c);
+                    Ok(Cell {
+                        value: t.reflectance[i][j],
+                        std_error: t.std_error[i][j],
+                        photons: t.photons[i][j],
+                        profile: b.profiles.as_ref().filter(|_| profiled).map(|p| {
+                            (
+                                p.annulus_mean_per_mfp2[i][j].clone(),
+                                p.std_error_per_mfp2[i][j].clone(),
+                            )
+                        }),
+                    })
+                }
+                (_, Some(b)) if !in_fine && !profiled => {
                     reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let t = b.table(c);
                     Ok(Cell {
@@ -391,6 +446,7 @@ fn build_conventions(
     }
     let kept_from_base = base.map(|b| KeptFromBase {
         conventions: kept,
+        outside_fine: spec.keep_outside_fine,
         reused_cells: reused.into_inner(),
         profiles: !simulated_profiles && b.profiles.is_some(),
         base_build: Box::new(b.build.clone()),
