@@ -262,8 +262,56 @@ pub fn optimise_recipe(
     let max_total = opts.max_total_fraction.unwrap_or(set.max_total_fraction);
     let c0 = linear_initial(set, &fits, max_total)?;
     let mut result = optimise_from(model, set, target, opts, &c0)?;
+    if !result.in_gamut {
+        // The linear start can sit where a trace of a strong pigment dominates and the solver
+        // walks from there into a poor corner (a thick-white target ended at no pigment at all,
+        // 70 % off in reflectance, from white 1.04 % plus 0.01 % each of green and red; white
+        // alone from the same amount reaches 0.05 %). An in-gamut result is kept as it is; for
+        // one out of gamut, each pigment of the start alone is tried too and the lowest
+        // objective wins, so the reported shortfall is the best the optimiser can find.
+        let targets = band_targets(target)?;
+        let mut best = objective_of(&result, &targets);
+        for alt in single_pigment_starts(&c0) {
+            let r = optimise_from(model, set, target, opts, &alt)?;
+            let o = objective_of(&r, &targets);
+            if o < best {
+                best = o;
+                result = r;
+            }
+        }
+    }
     result.seconds = start.elapsed().as_secs_f64();
     Ok(result)
+}
+
+/// What the solver minimised at a result: the sum over bands of E + weight (rho - rho')^2.
+fn objective_of(r: &RecipeResult, targets: &[BandTarget]) -> f64 {
+    BANDS
+        .iter()
+        .zip(targets)
+        .map(|(b, t)| {
+            r.bands
+                .get(b)
+                .map_or(f64::INFINITY, |g| t.objective(&g.distance))
+        })
+        .sum()
+}
+
+/// Every pigment of `c0` with a positive fraction, alone at that fraction (largest first).
+fn single_pigment_starts(c0: &DVector<f64>) -> Vec<DVector<f64>> {
+    let mut order: Vec<usize> = (0..c0.len()).filter(|&p| c0[p] > 0.0).collect();
+    order.sort_by(|&a, &b| c0[b].total_cmp(&c0[a]));
+    if order.len() < 2 {
+        return Vec::new();
+    }
+    order
+        .into_iter()
+        .map(|p| {
+            let mut v = DVector::zeros(c0.len());
+            v[p] = c0[p];
+            v
+        })
+        .collect()
 }
 
 /// The band targets of a measurement, in `BANDS` order.

@@ -1,0 +1,58 @@
+//! A recipe whose linear start leads the solver into a poor corner, and the second starts that
+//! recover it (`recipe::optimise_recipe`).
+//!
+//! Fixtures: `thick-white-target.json` is the validation benchmark's thick-white target (white
+//! 1 % in 20 mm, seed 1, measured by Monte Carlo: `tests/mc_validation.rs`);
+//! `pigments-w0-1.json` the pigment set fitted from that benchmark's Monte Carlo database with
+//! `TINTLAB_REFLECTANCE_WEIGHT=1`. With the recipe's reflectance weight at 0.1, the start from
+//! the linear solve (white 1.04 % plus 0.01 % each of green and red) ends at no pigment at all,
+//! 70 % off in reflectance. The test sets both weights itself; it is the only test in this
+//! binary, so the environment is its own. If the shipped tables change, the first assertion may
+//! stop reproducing the failure: regenerate the fixtures as above and look for another case.
+
+use tintlab_fit::forward::{model_for, workspace_data_dir, ProfileModel};
+use tintlab_fit::recipe::{linear_initial, optimise_from, optimise_recipe, RecipeOptions};
+use tintlab_fit::sample_fit::fit_measurement;
+use tintlab_measure::Measurement;
+use tintlab_model::PigmentSet;
+
+#[test]
+fn an_out_of_gamut_start_is_retried_from_single_pigments() {
+    std::env::set_var("TINTLAB_REFLECTANCE_WEIGHT", "1");
+    std::env::set_var("TINTLAB_RECIPE_REFLECTANCE_WEIGHT", "0.1");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let set = PigmentSet::read(&dir.join("pigments-w0-1.json")).unwrap();
+    let target = Measurement::from_json_str(
+        &std::fs::read_to_string(dir.join("thick-white-target.json")).unwrap(),
+    )
+    .unwrap();
+    let model = model_for(ProfileModel::Mc, Some(1.0), &workspace_data_dir()).unwrap();
+    let opts = RecipeOptions::default();
+
+    // The linear start alone fails (this is what the second starts are for).
+    let fits = fit_measurement(model.as_ref(), &target).unwrap();
+    let c0 = linear_initial(&set, &fits, set.max_total_fraction).unwrap();
+    let first = optimise_from(model.as_ref(), &set, &target, &opts, &c0).unwrap();
+    assert!(
+        !first.in_gamut && first.distance > 1.0,
+        "the fixture no longer reproduces the poor start (distance {}, fractions {:?}): see the module docs",
+        first.distance,
+        first.fractions
+    );
+
+    // The recipe: white alone, about the target's 1 %, in gamut.
+    let r = optimise_recipe(model.as_ref(), &set, &target, &opts).unwrap();
+    assert!(r.in_gamut, "{:?}: {:?}", r.fractions, r.short_bands);
+    assert!(r.distance < 0.01, "distance {}", r.distance);
+    let white = r.fractions["white"];
+    assert!((0.009..0.011).contains(&white), "white {white}");
+    for (p, f) in &r.fractions {
+        if p != "white" {
+            assert!(*f < 1e-4, "{p} {f}");
+        }
+    }
+    for (b, g) in &r.bands {
+        let rel = (g.predicted_reflectance / g.target_reflectance - 1.0).abs();
+        assert!(rel < 0.01, "{b}: reflectance {rel:.4} off");
+    }
+}
