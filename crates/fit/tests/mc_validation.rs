@@ -93,6 +93,51 @@ fn read_measured(
         .collect()
 }
 
+/// `db` with its reflectances (`rho`) and/or profiles (`profile`, on the same radii) replaced by
+/// the Monte Carlo profile model's predictions at the true coefficients `t`.
+fn with_model_parts(
+    mut db: tintlab_fit::database::Database,
+    t: &PigmentSet,
+    rho: bool,
+    profile: bool,
+) -> tintlab_fit::database::Database {
+    if !(rho || profile) {
+        return db;
+    }
+    let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
+    for s in &mut db.samples {
+        let slabs = tintlab_fit::synth::slabs_of(
+            &t.mix(&s.fractions).unwrap(),
+            s.measurement.thickness_mm,
+            t.eta,
+        );
+        for (b, bm) in s.measurement.bands.values_mut().enumerate() {
+            let p = mc
+                .predict(
+                    &slabs[b],
+                    tintlab_measure::ReflectanceConvention::Device45_0,
+                    &bm.profile.r_mm,
+                )
+                .unwrap();
+            if rho {
+                bm.reflectance = p.reflectance;
+            }
+            if profile {
+                bm.profile.value = p.profile;
+            }
+        }
+    }
+    println!(
+        "database {} from the model (VALIDATION_DB_RHO, VALIDATION_DB_PROFILE)",
+        match (rho, profile) {
+            (true, true) => "reflectances and profiles",
+            (true, false) => "reflectances",
+            _ => "profiles",
+        }
+    );
+    db
+}
+
 fn truth() -> PigmentSet {
     PigmentSet::read(&workspace_data_dir().join("pigments/papas2013-table1.json")).unwrap()
 }
@@ -224,62 +269,16 @@ fn full_validation_meets_the_issue_targets() {
             db
         }
     };
-    // VALIDATION_DB_RHO=model: every database reflectance replaced by the Monte Carlo profile
-    // model's own at the true coefficients (profiles stay Monte Carlo): how much of the pigment
-    // fit's error comes from the reflectance table rather than the profiles (error budget).
-    // VALIDATION_DB_PROFILE=model: every database profile replaced by the model's own at the
-    // true coefficients on the same radii (reflectances stay Monte Carlo): the other half of the
-    // pigment fit's model error (error budget).
-    let db = if std::env::var("VALIDATION_DB_PROFILE").as_deref() == Ok("model") {
-        let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
-        let mut db = db;
-        for s in &mut db.samples {
-            let slabs = tintlab_fit::synth::slabs_of(
-                &t.mix(&s.fractions).unwrap(),
-                s.measurement.thickness_mm,
-                t.eta,
-            );
-            for (b, bm) in s.measurement.bands.values_mut().enumerate() {
-                let p = mc
-                    .predict(
-                        &slabs[b],
-                        tintlab_measure::ReflectanceConvention::Device45_0,
-                        &bm.profile.r_mm,
-                    )
-                    .unwrap();
-                bm.profile.value = p.profile;
-            }
-        }
-        println!("database profiles from the model (VALIDATION_DB_PROFILE=model)");
-        db
-    } else {
-        db
-    };
-    let db = if std::env::var("VALIDATION_DB_RHO").as_deref() == Ok("model") {
-        let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
-        let mut db = db;
-        for s in &mut db.samples {
-            let slabs = tintlab_fit::synth::slabs_of(
-                &t.mix(&s.fractions).unwrap(),
-                s.measurement.thickness_mm,
-                t.eta,
-            );
-            for (b, bm) in s.measurement.bands.values_mut().enumerate() {
-                let p = mc
-                    .predict(
-                        &slabs[b],
-                        tintlab_measure::ReflectanceConvention::Device45_0,
-                        &[1.0],
-                    )
-                    .unwrap();
-                bm.reflectance = p.reflectance;
-            }
-        }
-        println!("database reflectances from the model (VALIDATION_DB_RHO=model)");
-        db
-    } else {
-        db
-    };
+    // VALIDATION_DB_RHO=model / VALIDATION_DB_PROFILE=model: the database's reflectances /
+    // profiles replaced by the Monte Carlo profile model's own at the true coefficients (the
+    // other part stays Monte Carlo): how the pigment fit's model error splits between the
+    // reflectance table and the profiles (error budget).
+    let db = with_model_parts(
+        db,
+        &t,
+        std::env::var("VALIDATION_DB_RHO").as_deref() == Ok("model"),
+        std::env::var("VALIDATION_DB_PROFILE").as_deref() == Ok("model"),
+    );
     // The measured reflectance's own noise enters the recipe in full (see
     // `measure_targets_split`): 4M photons give a 0.03-0.05 % SE; the profile and the
     // comparison runs (common random numbers) need far fewer.

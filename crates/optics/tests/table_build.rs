@@ -9,20 +9,24 @@ use tintlab_optics::reflectance_table::{build, check, BuildSpec, Convention, Ref
 fn small() -> &'static ReflectanceTables {
     static T: OnceLock<ReflectanceTables> = OnceLock::new();
     T.get_or_init(|| {
-        let spec = BuildSpec {
-            n_albedo: 6,
-            albedo_max: 0.999,
-            n_tau: 5,
-            tau_min: 0.1,
-            tau_max_finite: 10.0,
-            target_relative_se: 0.02,
-            batch_photons: 512,
-            // Profiles too (so damaged files exercise their loader), on the totals' photons.
-            profile_min_photons: 0,
-            ..BuildSpec::default()
-        };
-        build(&spec, Some("test".into()), &|_, _| {}).unwrap()
+        // Profiles too (so damaged files exercise their loader), on the totals' photons.
+        build(&small_spec(), Some("test".into()), &|_, _| {}).unwrap()
     })
+}
+
+/// The grid and stopping rule of [`small`]: 6 x 5 cells at 2 % SE, batches of 512 photons.
+fn small_spec() -> BuildSpec {
+    BuildSpec {
+        n_albedo: 6,
+        albedo_max: 0.999,
+        n_tau: 5,
+        tau_min: 0.1,
+        tau_max_finite: 10.0,
+        target_relative_se: 0.02,
+        batch_photons: 512,
+        profile_min_photons: 0,
+        ..BuildSpec::default()
+    }
 }
 
 #[test]
@@ -196,16 +200,9 @@ fn rebuilding_one_convention_keeps_the_rest_and_meets_the_fine_region_target() {
         profile_min_photons: 0,
     };
     let spec = BuildSpec {
-        n_albedo: 6,
-        albedo_max: 0.999,
-        n_tau: 5,
-        tau_min: 0.1,
-        tau_max_finite: 10.0,
-        target_relative_se: 0.02,
-        batch_photons: 512,
         seed: 99,
         fine: Some(fine),
-        ..BuildSpec::default()
+        ..small_spec()
     };
     let t = rebuild_convention(base, Convention::Device45_0, &spec, None, &|_, _| {}).unwrap();
     // The other convention and the profiles are the base's, untouched.
@@ -310,17 +307,10 @@ fn a_fine_region_rebuild_can_keep_everything_else_and_run_more_profile_photons()
         profile_min_photons: 40_000,
     };
     let spec = BuildSpec {
-        n_albedo: 6,
-        albedo_max: 0.999,
-        n_tau: 5,
-        tau_min: 0.1,
-        tau_max_finite: 10.0,
-        target_relative_se: 0.02,
-        batch_photons: 512,
         seed: 7,
         fine: Some(fine),
         keep_outside_fine: true,
-        ..BuildSpec::default()
+        ..small_spec()
     };
     let t =
         rebuild_convention(base, Convention::NormalDiffuseSce, &spec, None, &|_, _| {}).unwrap();

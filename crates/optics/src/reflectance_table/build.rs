@@ -239,6 +239,28 @@ fn simulate_cell(
     }
 }
 
+/// Cell (i, j) of `base`'s `c` table, with its radial profile when the rebuild tallies them.
+fn copied_cell(
+    base: &ReflectanceTables,
+    c: Convention,
+    i: usize,
+    j: usize,
+    profiled: bool,
+) -> Cell {
+    let t = base.table(c);
+    Cell {
+        value: t.reflectance[i][j],
+        std_error: t.std_error[i][j],
+        photons: t.photons[i][j],
+        profile: base.profiles.as_ref().filter(|_| profiled).map(|p| {
+            (
+                p.annulus_mean_per_mfp2[i][j].clone(),
+                p.std_error_per_mfp2[i][j].clone(),
+            )
+        }),
+    }
+}
+
 /// Simulate every cell of both conventions in parallel. `progress(done, total)` is called as
 /// cells finish (from worker threads).
 pub fn build(
@@ -365,33 +387,19 @@ fn build_conventions(
                 .fine
                 .is_some_and(|f| f.contains(slab.albedo, grid.tau_at(j)));
             let profiled = c == Convention::NormalDiffuseSce && spec.profile_radii.is_some();
-            let r = match (base, reusable) {
-                (Some(b), _) if spec.keep_outside_fine && !in_fine => {
+            // Copied from the base: every cell outside the fine region when asked to keep them,
+            // else those a re-simulation would reproduce bit for bit (never a profiled one then).
+            let copy_from = match (base, reusable) {
+                (Some(b), _) if spec.keep_outside_fine && !in_fine => Some(b),
+                (_, Some(b)) if !in_fine && !profiled => Some(b),
+                _ => None,
+            };
+            let r = match copy_from {
+                Some(b) => {
                     reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let t = b.table(c);
-                    Ok(Cell {
-                        value: t.reflectance[i][j],
-                        std_error: t.std_error[i][j],
-                        photons: t.photons[i][j],
-                        profile: b.profiles.as_ref().filter(|_| profiled).map(|p| {
-                            (
-                                p.annulus_mean_per_mfp2[i][j].clone(),
-                                p.std_error_per_mfp2[i][j].clone(),
-                            )
-                        }),
-                    })
+                    Ok(copied_cell(b, c, i, j, profiled))
                 }
-                (_, Some(b)) if !in_fine && !profiled => {
-                    reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let t = b.table(c);
-                    Ok(Cell {
-                        value: t.reflectance[i][j],
-                        std_error: t.std_error[i][j],
-                        photons: t.photons[i][j],
-                        profile: None,
-                    })
-                }
-                _ => simulate_cell(spec, c, slab, grid.tau_at(j), column_seed(spec.seed, c, j)),
+                None => simulate_cell(spec, c, slab, grid.tau_at(j), column_seed(spec.seed, c, j)),
             };
             progress(
                 done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
