@@ -20,7 +20,8 @@
 //!   (`simulate database --extra-white`; not the paper's design);
 //! - `VALIDATION_DB_MODEL_ONLY=1` the database measured by the Monte Carlo profile model itself
 //!   (no model error in the pigment fit); `VALIDATION_DB_RHO=model` only its reflectances,
-//!   `VALIDATION_DB_PROFILE=model` only its profiles;
+//!   `VALIDATION_DB_PROFILE=model` only its profiles; `VALIDATION_DB_PENCIL=1` its profiles
+//!   measured and fitted with a pencil beam instead of the fibre (recipes keep the fibre);
 //! - `VALIDATION_MODELS=mc|qd` one model only (no assertions then);
 //! - `VALIDATION_TRUE_SET=1` recipes with the ground-truth pigments, `VALIDATION_TRUE_PIGMENTS=
 //!   white,base` with those pigments of the fitted set replaced by the truth;
@@ -239,6 +240,14 @@ fn full_validation_meets_the_issue_targets() {
         Some(v) => format!("{seed_tag}-xw{v}"),
         None => seed_tag.clone(),
     };
+    // VALIDATION_DB_PENCIL=1: the database's profiles measured with a pencil beam instead of the
+    // 1 mm fibre, and the pigment fit with the pencil-beam model (the recipes keep the fibre):
+    // whether the fibre's share of the profile model error matters (error budget).
+    let db_pencil = std::env::var("VALIDATION_DB_PENCIL").as_deref() == Ok("1");
+    if db_pencil {
+        db_spec.measure.fibre_diameter_mm = None;
+        db_tag.push_str("-pencil");
+    }
     // VALIDATION_DB_MODEL_ONLY=1: the database "measured" by the MC-profile forward model itself
     // (its table and profile tables) instead of Monte Carlo: the pigment fit then sees no
     // model error, which separates model error from identifiability (error budget).
@@ -351,7 +360,12 @@ fn full_validation_meets_the_issue_targets() {
     };
     for pm in models.iter().copied() {
         let model = model_for(pm, Some(1.0), &data_dir()).unwrap();
-        let fit = fit_pigments(model.as_ref(), &db, &PigmentFitOptions::default()).unwrap();
+        let fit_model = if db_pencil {
+            model_for(pm, None, &data_dir()).unwrap()
+        } else {
+            model_for(pm, Some(1.0), &data_dir()).unwrap()
+        };
+        let fit = fit_pigments(fit_model.as_ref(), &db, &PigmentFitOptions::default()).unwrap();
         println!(
             "== parameter recovery, {pm} ({}), {:.1} s ==\n{}",
             model.name(),
