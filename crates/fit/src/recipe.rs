@@ -261,7 +261,7 @@ pub fn optimise_recipe(
     let fits = fit_measurement(model, target)?;
     let max_total = opts.max_total_fraction.unwrap_or(set.max_total_fraction);
     let c0 = linear_initial(set, &fits, max_total)?;
-    let mut result = optimise_from(model, set, target, opts, &c0)?;
+    let mut result = optimise_with_own_fit(model, set, target, opts, &c0, &fits)?;
     if !result.in_gamut {
         // The linear start can sit where a trace of a strong pigment dominates and the solver
         // walks from there into a poor corner (a thick-white target ended at no pigment at all,
@@ -272,7 +272,7 @@ pub fn optimise_recipe(
         let targets = band_targets(target)?;
         let mut best = objective_of(&result, &targets);
         for alt in single_pigment_starts(&c0) {
-            let r = optimise_from(model, set, target, opts, &alt)?;
+            let r = optimise_with_own_fit(model, set, target, opts, &alt, &fits)?;
             let o = objective_of(&r, &targets);
             if o < best {
                 best = o;
@@ -338,6 +338,20 @@ pub fn optimise_from(
     opts: &RecipeOptions,
     c0: &DVector<f64>,
 ) -> Result<RecipeResult> {
+    let own = fit_measurement(model, target)?;
+    optimise_with_own_fit(model, set, target, opts, c0, &own)
+}
+
+/// [`optimise_from`] with the target's own single-sample fits (the gamut report's reference)
+/// already at hand, so every start of [`optimise_recipe`] shares one.
+fn optimise_with_own_fit(
+    model: &dyn ForwardModel,
+    set: &PigmentSet,
+    target: &Measurement,
+    opts: &RecipeOptions,
+    c0: &DVector<f64>,
+    own: &BTreeMap<Band, BandFit>,
+) -> Result<RecipeResult> {
     let max_total = opts.max_total_fraction.unwrap_or(set.max_total_fraction);
     let thickness = opts.thickness_mm.or(target.thickness_mm);
     let targets = band_targets(target)?;
@@ -359,7 +373,6 @@ pub fn optimise_from(
         },
     )?;
     // The start itself may be better when the solver stalls at once (never worse than the start).
-    let own = fit_measurement(model, target)?;
     let mut result = report(
         model,
         set,
@@ -368,7 +381,7 @@ pub fn optimise_from(
         &sol.x,
         opts,
         max_total,
-        Some(&own),
+        Some(own),
     )?;
     result.iterations = sol.iterations;
     result.total_cap_active = sol.total_cap_active;
