@@ -56,6 +56,18 @@ pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
 /// poor outside; 0.5 sits in the middle.
 pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 0.5;
 
+/// The recipe's own w0 of the relative term (eq. 14, also inside local refinement); the sample
+/// and pigment fits keep [`RELATIVE_REFLECTANCE_WEIGHT`].
+///
+/// Why larger: a recipe is judged by its reflectance, and the target's profile carries
+/// measurement noise the recipe would otherwise trade reflectance for. With the true pigments
+/// the validation's recipes reach 0.074 % at w0 2 (seed 2; 0.103 % at 0.5). With fitted sets,
+/// extra-white database, session 6's tables with a stream in every cell: w0 2 gave 0.116 % /
+/// 0.109 % (seeds 1 / 2) against 0.137 % / 0.135 % at 0.5; the paper's design 0.162 % / 0.228 %
+/// against 0.182 % / 0.243 %. With the shipped tables (thin columns on one stream each) w0 2 gives
+/// 0.122 % / 0.112 % and 0.161 % / 0.230 % (README, "Profile model").
+pub const RECIPE_RELATIVE_REFLECTANCE_WEIGHT: f64 = 2.0;
+
 /// Below this the measured reflectance is treated as this for the relative term's weight (a
 /// black sample's rho' of ~0 must not give an unbounded weight).
 const RELATIVE_FLOOR: f64 = 1e-3;
@@ -130,14 +142,23 @@ pub fn default_reflectance_weight() -> f64 {
         .unwrap_or_else(|| reflectance_term().default_w0())
 }
 
-/// `TINTLAB_RECIPE_REFLECTANCE_WEIGHT=W0` (an experiment knob of the validation's error budget):
-/// the w0 of the recipe's band targets alone (eq. 14, also inside local refinement), the pigment
-/// and sample fits keeping [`default_reflectance_weight`]. Unset: `None`, the default.
+/// The w0 of the recipe's band targets (eq. 14, also inside local refinement), the pigment and
+/// sample fits keeping [`default_reflectance_weight`]: `TINTLAB_RECIPE_REFLECTANCE_WEIGHT=W0` if
+/// set (an experiment knob of the validation's error budget), else
+/// [`RECIPE_RELATIVE_REFLECTANCE_WEIGHT`] with the relative term, or `None` (the targets'
+/// own weight) with the paper's absolute one or when `TINTLAB_REFLECTANCE_WEIGHT` sets every fit's.
 pub fn recipe_reflectance_weight() -> Option<f64> {
-    std::env::var("TINTLAB_RECIPE_REFLECTANCE_WEIGHT")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-        .filter(|w| w.is_finite() && *w > 0.0)
+    let knob = |name: &str| {
+        std::env::var(name)
+            .ok()
+            .and_then(|v| v.parse::<f64>().ok())
+            .filter(|w| w.is_finite() && *w > 0.0)
+    };
+    knob("TINTLAB_RECIPE_REFLECTANCE_WEIGHT").or_else(|| {
+        (reflectance_term() == ReflectanceTerm::Relative
+            && knob("TINTLAB_REFLECTANCE_WEIGHT").is_none())
+        .then_some(RECIPE_RELATIVE_REFLECTANCE_WEIGHT)
+    })
 }
 
 /// Trapezoid weights over the (increasing) radii, normalised to sum to one.

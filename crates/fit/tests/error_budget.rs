@@ -712,3 +712,176 @@ fn budget_comparison_noise() {
         );
     }
 }
+
+/// The database samples at the *true* coefficients: the Monte Carlo profile model's reflectance
+/// against the database's (Monte Carlo + device noise), and the profile term E of eq. 9 of the
+/// database's profile against the model's, per sample and band, with a summary per dilution set.
+/// What the pigment fit has to absorb into the pigment set. `BUDGET_DATABASE=FILE` (required,
+/// e.g. a `VALIDATION_CACHE` database); `BUDGET_FRESH_PHOTONS=N` also re-measures each sample's
+/// reflectance by Monte Carlo with N photons and no device noise (separates table error from
+/// the database's noise).
+#[test]
+#[ignore = "needs BUDGET_DATABASE; see module docs"]
+fn budget_database_at_the_truth() {
+    use tintlab_fit::distance::BandTarget;
+    use tintlab_fit::forward::{model_for, ProfileModel};
+    let Some(path) = std::env::var_os("BUDGET_DATABASE") else {
+        println!("set BUDGET_DATABASE=FILE");
+        return;
+    };
+    let fresh = env_u64("BUDGET_FRESH_PHOTONS", 0);
+    let db = tintlab_fit::database::Database::read(std::path::Path::new(&path)).unwrap();
+    let t = truth();
+    let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
+    let spec = MeasureSpec {
+        reflectance_photons: fresh.max(1),
+        ..MeasureSpec::default()
+    };
+    let mut per_set: std::collections::BTreeMap<String, (f64, f64, f64, f64, f64, f64)> =
+        Default::default();
+    println!("sample                         band albedo    tau    model-db %  model-fresh % (SE)  E        E from noise");
+    for (i, s) in db.samples.iter().enumerate() {
+        let slabs = slabs_of(
+            &t.mix(&s.fractions).unwrap(),
+            s.measurement.thickness_mm,
+            t.eta,
+        );
+        for (b, (band, bm)) in s.measurement.bands.iter().enumerate() {
+            let target = BandTarget::from_band(bm, ReflectanceConvention::Device45_0).unwrap();
+            let d = target.distance_of(mc.as_ref(), &slabs[b]).unwrap();
+            // E expected from the profile's own noise alone: the cube root carries a third of the
+            // relative error, E weights the squared differences by `weights`.
+            let (r_in, _) = bm.profile.points_in(bm.fit_range.r0_mm, bm.fit_range.r1_mm);
+            let se = bm.profile.std_error.as_ref().unwrap();
+            let e_noise: f64 = r_in
+                .iter()
+                .zip(&target.weights)
+                .map(|(r, w)| {
+                    let i = bm.profile.r_mm.iter().position(|x| x == r).unwrap();
+                    w * (se[i] / bm.profile.value[i] / 3.0).powi(2)
+                })
+                .sum();
+            let model_rho = mc
+                .reflectance(&slabs[b], ReflectanceConvention::Device45_0)
+                .unwrap();
+            let rel_db = 100.0 * (model_rho - bm.reflectance) / bm.reflectance;
+            let (rel_fresh, se) = if fresh > 0 {
+                let m = mc_band(&slabs[b], &spec, 1000 + 10 * i as u64 + b as u64, false).unwrap();
+                (
+                    100.0 * (model_rho - m.reflectance) / m.reflectance,
+                    100.0 * m.reflectance_std_error / m.reflectance,
+                )
+            } else {
+                (f64::NAN, f64::NAN)
+            };
+            println!(
+                "{:<30} {band:<4} {:.5} {:7.2}  {:+8.3}   {:+8.3} ({:.3})   {:.2e} {:.2e}",
+                s.name,
+                slabs[b].albedo,
+                slabs[b].optical_thickness().unwrap_or(f64::INFINITY),
+                rel_db,
+                rel_fresh,
+                se,
+                d.profile,
+                e_noise
+            );
+            let e = per_set.entry(s.set.clone()).or_default();
+            e.0 += rel_db;
+            e.1 += rel_db.abs();
+            e.2 += if fresh > 0 { rel_fresh } else { 0.0 };
+            e.3 += d.profile;
+            e.4 += 1.0;
+            e.5 += e_noise;
+        }
+    }
+    println!("set          n   mean model-db %  mean |model-db| %  mean model-fresh %  mean E    from noise");
+    for (set, (sd, ad, sf, se, n, en)) in per_set {
+        println!(
+            "{set:<12} {n:3}  {:+8.3}        {:8.3}          {:+8.3}         {:.2e}  {:.2e}",
+            sd / n,
+            ad / n,
+            sf / n,
+            se / n,
+            en / n
+        );
+    }
+}
+
+/// Profile shape of chosen database samples at the true coefficients: a fresh Monte Carlo
+/// through the fibre (`BUDGET_PHOTONS`, default 1M, no device noise) against both models, radius
+/// by radius (also in mean free paths: the profile table covers 0.01-50 mfp, beyond it the `mc`
+/// model follows QD's far field). Each profile is normalised by its mean over the sample's fit
+/// range, as eq. 9 does. `BUDGET_DATABASE=FILE`, `BUDGET_SAMPLES=name,name`, `BUDGET_BAND=green`.
+#[test]
+#[ignore = "needs BUDGET_DATABASE; see module docs"]
+fn budget_profile_shape_of_database_samples() {
+    use tintlab_fit::forward::{model_for, ProfileModel};
+    let Some(path) = std::env::var_os("BUDGET_DATABASE") else {
+        println!("set BUDGET_DATABASE=FILE");
+        return;
+    };
+    let names = std::env::var("BUDGET_SAMPLES").unwrap_or_else(|_| "white-0.8000%".into());
+    let band_name = std::env::var("BUDGET_BAND").unwrap_or_else(|_| "green".into());
+    let photons = env_u64("BUDGET_PHOTONS", 1_000_000);
+    let db = tintlab_fit::database::Database::read(std::path::Path::new(&path)).unwrap();
+    let t = truth();
+    let qd = model_for(ProfileModel::Qd, Some(1.0), &data_dir()).unwrap();
+    let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
+    let spec = MeasureSpec {
+        profile_photons: photons,
+        reflectance_photons: 1000,
+        ..MeasureSpec::default()
+    };
+    for name in names.split(',') {
+        let s = db.samples.iter().find(|s| s.name == name).expect("sample");
+        let slabs = slabs_of(
+            &t.mix(&s.fractions).unwrap(),
+            s.measurement.thickness_mm,
+            t.eta,
+        );
+        let b = s
+            .measurement
+            .bands
+            .keys()
+            .position(|k| k.to_string() == band_name)
+            .unwrap();
+        let bm = s.measurement.bands.values().nth(b).unwrap();
+        let slab = &slabs[b];
+        let fresh = mc_band(slab, &spec, 4242, true).unwrap();
+        let (r0, r1) = (bm.fit_range.r0_mm, bm.fit_range.r1_mm);
+        let idx: Vec<usize> = (0..fresh.r_mm.len())
+            .filter(|&i| fresh.r_mm[i] >= r0 && fresh.r_mm[i] <= r1)
+            .collect();
+        let r: Vec<f64> = idx.iter().map(|&i| fresh.r_mm[i]).collect();
+        let pm = mc
+            .predict(slab, ReflectanceConvention::Device45_0, &r)
+            .unwrap()
+            .profile;
+        let pq = qd
+            .predict(slab, ReflectanceConvention::Device45_0, &r)
+            .unwrap()
+            .profile;
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let f: Vec<f64> = idx.iter().map(|&i| fresh.value[i]).collect();
+        let (mf, mm, mq) = (mean(&f), mean(&pm), mean(&pq));
+        println!(
+            "== {name} {band_name}: albedo {:.5}, sigma_t {:.3} /mm, thickness {:?} mm, fit {r0}-{r1} mm",
+            slab.albedo, slab.sigma_t_per_mm, slab.thickness_mm
+        );
+        println!("  r mm   r mfp    MC/mean  (SE %)   mc/MC    qd/MC");
+        for (k, &i) in idx.iter().enumerate() {
+            if k % 4 != 0 {
+                continue;
+            }
+            println!(
+                "{:6.2} {:7.1}  {:.4e} ({:5.2})  {:.4}   {:.4}",
+                r[k],
+                r[k] * slab.sigma_t_per_mm,
+                f[k] / mf,
+                100.0 * fresh.std_error[i] / fresh.value[i],
+                (pm[k] / mm) / (f[k] / mf),
+                (pq[k] / mq) / (f[k] / mf)
+            );
+        }
+    }
+}

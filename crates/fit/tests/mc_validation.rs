@@ -20,8 +20,11 @@
 //!   (`simulate database --extra-white`; not the paper's design);
 //! - `VALIDATION_DB_MODEL_ONLY=1` the database measured by the Monte Carlo profile model itself
 //!   (no model error in the pigment fit); `VALIDATION_DB_RHO=model` only its reflectances,
-//!   `VALIDATION_DB_PROFILE=model` only its profiles; `VALIDATION_DB_PENCIL=1` its profiles
+//!   `VALIDATION_DB_PROFILE=model` only its profiles (`VALIDATION_DB_SET=white`: in that
+//!   dilution set only); `VALIDATION_DB_PENCIL=1` its profiles
 //!   measured and fitted with a pencil beam instead of the fibre (recipes keep the fibre);
+//! - `VALIDATION_DB_MAX_SE=X` the database's fit ranges chosen again without profile points of
+//!   relative standard error above X (default 0.5);
 //! - `VALIDATION_MODELS=mc|qd` one model only (no assertions then);
 //! - `VALIDATION_TRUE_SET=1` recipes with the ground-truth pigments, `VALIDATION_TRUE_PIGMENTS=
 //!   white,base` with those pigments of the fitted set replaced by the truth;
@@ -95,18 +98,24 @@ fn read_measured(
 }
 
 /// `db` with its reflectances (`rho`) and/or profiles (`profile`, on the same radii) replaced by
-/// the Monte Carlo profile model's predictions at the true coefficients `t`.
+/// the Monte Carlo profile model's predictions at the true coefficients `t`, in every sample or
+/// only in those of the dilution set `only_set` (`VALIDATION_DB_SET=white`).
 fn with_model_parts(
     mut db: tintlab_fit::database::Database,
     t: &PigmentSet,
     rho: bool,
     profile: bool,
+    only_set: Option<&str>,
 ) -> tintlab_fit::database::Database {
     if !(rho || profile) {
         return db;
     }
     let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
-    for s in &mut db.samples {
+    for s in db
+        .samples
+        .iter_mut()
+        .filter(|s| only_set.is_none_or(|set| s.set == set))
+    {
         let slabs = tintlab_fit::synth::slabs_of(
             &t.mix(&s.fractions).unwrap(),
             s.measurement.thickness_mm,
@@ -129,12 +138,53 @@ fn with_model_parts(
         }
     }
     println!(
-        "database {} from the model (VALIDATION_DB_RHO, VALIDATION_DB_PROFILE)",
+        "database {} from the model (VALIDATION_DB_RHO, VALIDATION_DB_PROFILE){}",
         match (rho, profile) {
             (true, true) => "reflectances and profiles",
             (true, false) => "reflectances",
             _ => "profiles",
+        },
+        only_set.map_or(String::new(), |set| format!(
+            ", set {set} only (VALIDATION_DB_SET)"
+        ))
+    );
+    db
+}
+
+/// `VALIDATION_DB_MAX_SE=X`: every database band's fit range chosen again with points of relative
+/// standard error above X left out (the noise floor; default 0.5).
+fn with_fit_ranges_below_se(
+    mut db: tintlab_fit::database::Database,
+    max_se: Option<String>,
+) -> tintlab_fit::database::Database {
+    let Some(x) = max_se.and_then(|v| v.parse::<f64>().ok()) else {
+        return db;
+    };
+    let opts = tintlab_measure::FitRangeOptions {
+        max_relative_se: x,
+        ..Default::default()
+    };
+    let (mut before, mut after, mut kept) = (0usize, 0usize, 0usize);
+    for s in &mut db.samples {
+        for bm in s.measurement.bands.values_mut() {
+            before += bm
+                .profile
+                .points_in(bm.fit_range.r0_mm, bm.fit_range.r1_mm)
+                .0
+                .len();
+            match tintlab_measure::auto_fit_range(&bm.profile, &opts) {
+                Ok(search) => bm.fit_range = search.range,
+                Err(_) => kept += 1,
+            }
+            after += bm
+                .profile
+                .points_in(bm.fit_range.r0_mm, bm.fit_range.r1_mm)
+                .0
+                .len();
         }
+    }
+    println!(
+        "database fit ranges without points above {x} relative SE (VALIDATION_DB_MAX_SE): {before} -> {after} points ({kept} bands too noisy everywhere kept their range)"
     );
     db
 }
@@ -287,7 +337,9 @@ fn full_validation_meets_the_issue_targets() {
         &t,
         std::env::var("VALIDATION_DB_RHO").as_deref() == Ok("model"),
         std::env::var("VALIDATION_DB_PROFILE").as_deref() == Ok("model"),
+        std::env::var("VALIDATION_DB_SET").ok().as_deref(),
     );
+    let db = with_fit_ranges_below_se(db, std::env::var("VALIDATION_DB_MAX_SE").ok());
     // The measured reflectance's own noise enters the recipe in full (see
     // `measure_targets_split`): 4M photons give a 0.03-0.05 % SE; the profile and the
     // comparison runs (common random numbers) need far fewer.

@@ -92,6 +92,9 @@ pub struct FitRangeOptions {
     pub noise_sigmas: f64,
     /// The search stops shrinking at this many points.
     pub min_points: usize,
+    /// Points whose relative standard error exceeds this are outside the range (the noise
+    /// floor); 0.5 keeps every point measured at least twice its standard error.
+    pub max_relative_se: f64,
 }
 
 impl Default for FitRangeOptions {
@@ -100,6 +103,7 @@ impl Default for FitRangeOptions {
             tolerance: 0.05,
             noise_sigmas: 3.0,
             min_points: 8,
+            max_relative_se: 0.5,
         }
     }
 }
@@ -139,7 +143,10 @@ pub fn auto_fit_range(profile: &Profile, opts: &FitRangeOptions) -> Result<FitRa
     let n = profile.len();
     let usable = |i: usize| {
         let v = profile.value[i];
-        let snr_ok = profile.std_error.as_ref().is_none_or(|se| v > 2.0 * se[i]);
+        let snr_ok = profile
+            .std_error
+            .as_ref()
+            .is_none_or(|se| se[i] < opts.max_relative_se * v);
         v > 0.0 && v.is_finite() && profile.r_mm[i] > 0.0 && snr_ok
     };
     // Longest contiguous run of usable points.

@@ -211,7 +211,37 @@ pub struct BuildInfo {
     /// What a partial rebuild kept from its base file (absent for full builds).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kept_from_base: Option<KeptFromBase>,
+    /// How the cells' random streams were seeded; files without the field used
+    /// [`Seeding::Column`].
+    #[serde(default)]
+    pub seeding: Seeding,
 }
+
+/// How a build seeds its cells' random streams.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Seeding {
+    /// One stream per optical-thickness column, shared by its albedos (session 1-5 files): the
+    /// column's error is one common offset at every albedo, so a fit over samples at nearby
+    /// optical thickness sees it as a bias (+0.08 % at the synthetic database's tau 10-17).
+    #[default]
+    Column,
+    /// An independent stream per cell at optical thickness >= [`SHARED_STREAM_BELOW_TAU`] (the
+    /// finite columns above it and the semi-infinite one), so errors average out across samples;
+    /// thinner columns keep one stream each. There a thin slab's reflectance changes with albedo
+    /// near 1 by less than a per cell noise would add (0.5 % between the top nodes at optical
+    /// thickness 0.3), and independent noise made the table bumpy in albedo: single-sample fits of
+    /// bright thin slabs stalled (1 - a' off by up to 35x, `mc_sample_fit`).
+    #[serde(rename = "cell_from_tau_10")]
+    Cell,
+    /// An independent stream in every cell, thin columns included (session 6's first rebuilds,
+    /// the steps the shipped file's record nests).
+    #[serde(rename = "cell")]
+    EveryCell,
+}
+
+/// Columns of smaller optical thickness share one random stream per column ([`Seeding::Cell`]).
+pub const SHARED_STREAM_BELOW_TAU: f64 = 10.0;
 
 /// The part of a table file a partial rebuild ([`rebuild_convention`]) copied from its base.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,16 +1,20 @@
 //! Filling the tables with the Monte Carlo simulator, and re-checking them.
 //!
 //! Every cell runs batches of photons until its standard error is below the target (relative to
-//! the reflectance, or an absolute floor where the reflectance is near 0). All albedos of one
-//! optical-thickness column share the seed, so photon k follows the same path in each of them
-//! (common random numbers: the absorption only scales weights) and the noise of neighbouring
-//! albedos is strongly correlated, which keeps each column monotone in albedo.
+//! the reflectance, or an absolute floor where the reflectance is near 0). Every cell at optical
+//! thickness >= 10 has its own random stream, thinner columns one each ([`Seeding::Cell`]). Files before session 6 shared one stream per
+//! optical-thickness column ([`Seeding::Column`]: common random numbers, meant to keep each
+//! column monotone in albedo); that made a column's error one offset common to all its albedos,
+//! which the pigment fit read as a bias of the model (a synthetic dilution database sits at
+//! optical thickness 10-17, on three columns). Thick slabs do not need it (their reflectance changes
+//! between neighbouring albedo nodes by far more than the 0.05-0.3 % cell noise); thin ones near
+//! albedo 1 do, so they keep it.
 
 use rayon::prelude::*;
 
 use super::{
-    BuildInfo, Convention, Grid, KeptFromBase, ReflectanceTables, Table, TableOptics, FORMAT_NAME,
-    FORMAT_VERSION,
+    BuildInfo, Convention, Grid, KeptFromBase, ReflectanceTables, Seeding, Table, TableOptics,
+    FORMAT_NAME, FORMAT_VERSION,
 };
 use crate::error::OpticsError;
 use crate::monte_carlo::{mix64, Estimate, Simulation, Slab, Source, SIMULATOR_VERSION};
@@ -167,12 +171,18 @@ fn estimate_of(c: Convention, r: &crate::monte_carlo::McResult) -> Estimate {
     }
 }
 
-fn column_seed(seed: u64, c: Convention, j: usize) -> u64 {
+/// The random stream of cell (i, j) under [`Seeding::Cell`]: one per column below
+/// [`SHARED_STREAM_BELOW_TAU`] (the same as [`Seeding::Column`]'s), one per cell above.
+fn cell_seed(seed: u64, c: Convention, i: usize, j: usize, tau: Option<f64>) -> u64 {
     let tag = match c {
         Convention::Device45_0 => 1u64,
         Convention::NormalDiffuseSce => 2u64,
     };
-    mix64(seed ^ mix64(tag << 32 | j as u64))
+    if tau.is_some_and(|t| t < super::SHARED_STREAM_BELOW_TAU) {
+        mix64(seed ^ mix64(tag << 32 | j as u64))
+    } else {
+        mix64(seed ^ mix64(tag << 48 | (i as u64) << 24 | j as u64))
+    }
 }
 
 struct Cell {
@@ -368,6 +378,7 @@ fn build_conventions(
     let reusable = base.filter(|b| {
         let o = &b.build;
         b.simulator_version == SIMULATOR_VERSION
+            && o.seeding == Seeding::Cell
             && o.fine.is_none()
             && o.seed == spec.seed
             && o.batch_photons == spec.batch_photons
@@ -399,7 +410,13 @@ fn build_conventions(
                     reused.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     Ok(copied_cell(b, c, i, j, profiled))
                 }
-                None => simulate_cell(spec, c, slab, grid.tau_at(j), column_seed(spec.seed, c, j)),
+                None => simulate_cell(
+                    spec,
+                    c,
+                    slab,
+                    grid.tau_at(j),
+                    cell_seed(spec.seed, c, i, j, grid.tau_at(j)),
+                ),
             };
             progress(
                 done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
@@ -482,6 +499,7 @@ fn build_conventions(
             created,
             fine: spec.fine,
             kept_from_base,
+            seeding: Seeding::Cell,
         },
         tables,
         profiles,
@@ -550,7 +568,7 @@ pub fn check(
             n_below: o.n_below,
         };
         let photons = t.photons[i][j].max(1);
-        // A stream the build never used: different seed mixing than column_seed.
+        // A stream the build never used: different seed mixing than cell_seed.
         let run_seed = mix64(seed.wrapping_add(0x5eed_c4ec) ^ mix64((k as u64) << 8 | 0xc4));
         let r = Simulation::new(slab, source_of(c), None, None)?.run(photons, run_seed)?;
         let e = estimate_of(c, &r);
