@@ -713,6 +713,15 @@ fn budget_comparison_noise() {
     }
 }
 
+/// The database `BUDGET_DATABASE` names, or `None` (and a hint) without it.
+fn budget_database() -> Option<tintlab_fit::database::Database> {
+    let Some(path) = std::env::var_os("BUDGET_DATABASE") else {
+        println!("set BUDGET_DATABASE=FILE");
+        return None;
+    };
+    Some(tintlab_fit::database::Database::read(std::path::Path::new(&path)).unwrap())
+}
+
 /// The database samples at the *true* coefficients: the Monte Carlo profile model's reflectance
 /// against the database's (Monte Carlo + device noise), and the profile term E of eq. 9 of the
 /// database's profile against the model's, per sample and band, with a summary per dilution set.
@@ -725,12 +734,10 @@ fn budget_comparison_noise() {
 fn budget_database_at_the_truth() {
     use tintlab_fit::distance::BandTarget;
     use tintlab_fit::forward::{model_for, ProfileModel};
-    let Some(path) = std::env::var_os("BUDGET_DATABASE") else {
-        println!("set BUDGET_DATABASE=FILE");
+    let Some(db) = budget_database() else {
         return;
     };
     let fresh = env_u64("BUDGET_FRESH_PHOTONS", 0);
-    let db = tintlab_fit::database::Database::read(std::path::Path::new(&path)).unwrap();
     let t = truth();
     let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
     let spec = MeasureSpec {
@@ -816,14 +823,12 @@ fn budget_database_at_the_truth() {
 #[ignore = "needs BUDGET_DATABASE; see module docs"]
 fn budget_profile_shape_of_database_samples() {
     use tintlab_fit::forward::{model_for, ProfileModel};
-    let Some(path) = std::env::var_os("BUDGET_DATABASE") else {
-        println!("set BUDGET_DATABASE=FILE");
+    let Some(db) = budget_database() else {
         return;
     };
     let names = std::env::var("BUDGET_SAMPLES").unwrap_or_else(|_| "white-0.8000%".into());
     let band_name = std::env::var("BUDGET_BAND").unwrap_or_else(|_| "green".into());
     let photons = env_u64("BUDGET_PHOTONS", 1_000_000);
-    let db = tintlab_fit::database::Database::read(std::path::Path::new(&path)).unwrap();
     let t = truth();
     let qd = model_for(ProfileModel::Qd, Some(1.0), &data_dir()).unwrap();
     let mc = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
