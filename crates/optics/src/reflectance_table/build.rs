@@ -2,13 +2,13 @@
 //!
 //! Every cell runs batches of photons until its standard error is below the target (relative to
 //! the reflectance, or an absolute floor where the reflectance is near 0). Every cell at optical
-//! thickness >= 10 has its own random stream, thinner columns one each ([`Seeding::Cell`]). Files before session 6 shared one stream per
-//! optical-thickness column ([`Seeding::Column`]: common random numbers, meant to keep each
-//! column monotone in albedo); that made a column's error one offset common to all its albedos,
-//! which the pigment fit read as a bias of the model (a synthetic dilution database sits at
-//! optical thickness 10-17, on three columns). Thick slabs do not need it (their reflectance changes
-//! between neighbouring albedo nodes by far more than the 0.05-0.3 % cell noise); thin ones near
-//! albedo 1 do, so they keep it.
+//! thickness >= 10 has its own random stream, thinner columns one each ([`Seeding::Cell`]).
+//! Files before session 6 shared one stream per optical-thickness column ([`Seeding::Column`]:
+//! common random numbers, meant to keep each column monotone in albedo); that made a column's
+//! error one offset common to all its albedos, which the pigment fit read as a bias of the model
+//! (a synthetic dilution database sits at optical thickness 10-17, on three columns). Thick slabs
+//! do not need it (their reflectance changes between neighbouring albedo nodes by far more than
+//! the 0.05-0.3 % cell noise); thin ones near albedo 1 do, so they keep it.
 
 use rayon::prelude::*;
 
@@ -604,4 +604,35 @@ pub fn check(
         max_abs_deviation_se,
         worst,
     })
+}
+
+#[cfg(test)]
+mod seeding_tests {
+    use super::*;
+
+    #[test]
+    fn thin_columns_share_a_stream_thick_cells_have_their_own() {
+        let c = Convention::Device45_0;
+        // Below optical thickness 10: every albedo of the column gets the same stream.
+        assert_eq!(
+            cell_seed(7, c, 3, 5, Some(2.0)),
+            cell_seed(7, c, 40, 5, Some(2.0))
+        );
+        // From 10 on, and at the semi-infinite node, each cell its own.
+        assert_ne!(
+            cell_seed(7, c, 3, 20, Some(30.0)),
+            cell_seed(7, c, 4, 20, Some(30.0))
+        );
+        assert_ne!(cell_seed(7, c, 3, 39, None), cell_seed(7, c, 4, 39, None));
+        // The conventions never share a stream.
+        let n = Convention::NormalDiffuseSce;
+        assert_ne!(
+            cell_seed(7, c, 3, 5, Some(2.0)),
+            cell_seed(7, n, 3, 5, Some(2.0))
+        );
+        assert_ne!(
+            cell_seed(7, c, 3, 20, Some(30.0)),
+            cell_seed(7, n, 3, 20, Some(30.0))
+        );
+    }
 }
