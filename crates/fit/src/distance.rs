@@ -61,7 +61,8 @@ pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 0.5;
 ///
 /// Why larger: a recipe is judged by its reflectance, and the target's profile carries
 /// measurement noise the recipe would otherwise trade reflectance for. With the true pigments
-/// the validation's recipes reach 0.074 % at w0 2 (seed 2; 0.103 % at 0.5). With fitted sets,
+/// and the shipped tables the validation's recipes reach 0.079 % / 0.067 % at w0 2 (seeds 1 / 2;
+/// the intermediate every-cell tables gave 0.103 % at 0.5, seed 1). With fitted sets,
 /// extra-white database, session 6's tables with a stream in every cell: w0 2 gave 0.116 % /
 /// 0.109 % (seeds 1 / 2) against 0.137 % / 0.135 % at 0.5; the paper's design 0.162 % / 0.228 %
 /// against 0.182 % / 0.243 %. With the shipped tables (thin columns on one stream each) w0 2 gives
