@@ -236,9 +236,15 @@ pub struct SimulateDatabaseArgs {
     /// Concentrations per colour dilution set.
     #[arg(long, default_value_t = 5)]
     pub levels: usize,
-    /// Monte Carlo photon packets per band and run (reflectance and profile).
+    /// Monte Carlo photon packets per band and run (the profile's, and the reflectance's unless
+    /// --reflectance-photons is given). The default is fast (about a minute); the validation
+    /// benchmark's database uses --reflectance-photons 1000000 --photons 200000 (about 10 min).
     #[arg(long, default_value_t = 50_000)]
     pub photons: u64,
+    /// Photon packets per band of each sample's reflectance (default: --photons). Its Monte
+    /// Carlo noise at 50 000 is several times the simulated device's 0.1 %.
+    #[arg(long = "reflectance-photons", value_name = "N")]
+    pub reflectance_photons: Option<u64>,
     /// Relative noise added to each reflectance (device noise), e.g. 0.001 = 0.1 %.
     #[arg(long, default_value_t = 0.001)]
     pub reflectance_noise: f64,
@@ -282,8 +288,11 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
             a.levels
         );
     }
-    if a.photons == 0 {
-        anyhow::bail!("--photons 0: simulate at least one photon packet");
+    if a.photons == 0 || a.reflectance_photons == Some(0) {
+        anyhow::bail!(
+            "{} 0: simulate at least one photon packet",
+            if a.photons == 0 { "--photons" } else { "--reflectance-photons" }
+        );
     }
     let truth = PigmentSet::read(&a.pigments)?;
     let model = model_from(&a.model)?;
@@ -291,7 +300,7 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
         levels: a.levels,
         monte_carlo: !a.model_only,
         measure: MeasureSpec {
-            reflectance_photons: a.photons,
+            reflectance_photons: a.reflectance_photons.unwrap_or(a.photons),
             profile_photons: a.photons,
             reflectance_noise_rel: a.reflectance_noise,
             profile_noise_rel: a.profile_noise,

@@ -38,7 +38,8 @@ pub struct ValidateArgs {
     /// Ground truth pigment set (default: the shipped papas2013-table1.json).
     #[arg(long, value_name = "SET.json")]
     pub truth: Option<PathBuf>,
-    /// A database to fit the pigment set from (default: simulate one, about a minute).
+    /// A database to fit the pigment set from (default: simulate one with the validation's
+    /// 1M / 200k photons per band for reflectance / profile, about 10 minutes on 2 cores).
     #[arg(long, value_name = "DB.json")]
     pub database: Option<PathBuf>,
     /// When simulating the database: repeat every colour dilution set at these further white

@@ -24,6 +24,22 @@ use crate::error::{FitError, Result};
 use crate::forward::ForwardModel;
 use crate::synth::{measure_by_mc, measure_by_model, slabs_of, MeasureSpec};
 
+/// Monte Carlo photon packets per band of a simulated database sample's reflectance.
+///
+/// Why this many: the database stands in for measured samples whose device noise is modelled
+/// separately (0.1 % on rho, [`MeasureSpec::reflectance_noise_rel`]); the paper's synthetic
+/// database was path-traced to convergence. At session 1's 50 000 photons the Monte Carlo's
+/// own noise on a sample's rho was several times the device's, and the pigment fit could not
+/// weigh the reflectances as much as they deserve: the validation's mc global recipes (issue 4's
+/// 16 targets, extra white level, seed 1) went from 0.122 % (50 000, 0.5) over 0.104 % (50 000,
+/// pigment w0 2) and 0.113 % (1M, 0.5) to 0.092 % (1M, w0 2). About 10 minutes of Monte Carlo
+/// for the 56-sample database on 2 cores instead of one.
+pub const DATABASE_REFLECTANCE_PHOTONS: u64 = 1_000_000;
+
+/// Photon packets per band of a simulated database sample's profile (the figures of
+/// [`DATABASE_REFLECTANCE_PHOTONS`] were measured with these; session 1 had 50 000).
+pub const DATABASE_PROFILE_PHOTONS: u64 = 200_000;
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DilutionSpec {
     /// White in every colour dilution set (mass fraction; the paper's 0.05 %).
@@ -63,8 +79,8 @@ impl Default for DilutionSpec {
             min_optical_thickness: 10.0,
             min_thickness_mm: 20.0,
             measure: MeasureSpec {
-                reflectance_photons: 50_000,
-                profile_photons: 50_000,
+                reflectance_photons: DATABASE_REFLECTANCE_PHOTONS,
+                profile_photons: DATABASE_PROFILE_PHOTONS,
                 ..MeasureSpec::default()
             },
             monte_carlo: true,

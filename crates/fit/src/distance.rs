@@ -51,22 +51,29 @@ pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
 /// undetermined (black's sigma_s off by -100 % to +70 % in the validation benchmark, within
 /// 8 % with this term). w0 sets the balance against E: with N profile points of 1 % noise
 /// (1/3 % on the cube roots) and 0.1 % on rho, noise alone gives w0 ~ 11 / N, 0.1-0.5 for our
-/// fit ranges; the profile model's own (correlated) error makes E count less, so more. The
-/// validation benchmark's scan over 0.01-10 (README, "Profile model") is flat between 0.3 and 1 and
-/// poor outside; 0.5 sits in the middle.
-pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 0.5;
-
-/// The recipe's own w0 of the relative term (eq. 14, also inside local refinement); the sample
-/// and pigment fits keep [`RELATIVE_REFLECTANCE_WEIGHT`].
+/// fit ranges; the profile model's own (correlated) error makes E count less, so more.
 ///
-/// Why larger: a recipe is judged by its reflectance, and the target's profile carries
-/// measurement noise the recipe would otherwise trade reflectance for. With the true pigments
-/// and the shipped tables the validation's recipes reach 0.079 % / 0.067 % at w0 2 (seeds 1 / 2;
-/// the intermediate every-cell tables gave 0.103 % at 0.5, seed 1). With fitted sets,
-/// extra-white database, session 6's tables with a stream in every cell: w0 2 gave 0.116 % /
-/// 0.109 % (seeds 1 / 2) against 0.137 % / 0.135 % at 0.5; the paper's design 0.162 % / 0.228 %
-/// against 0.182 % / 0.243 %. With the shipped tables (thin columns on one stream each) w0 2 gives
-/// 0.122 % / 0.112 % and 0.161 % / 0.230 % (README, "Profile model").
+/// Why 2 (session 7; 0.5 before): the pigment fit's remaining error was the profiles' model
+/// error in the database samples (replacing the database's profiles by the model's at the truth
+/// took the validation from 0.103 % to 0.061 %, the true set's 0.058 %), and weighing the
+/// reflectances more counters it once they are quiet enough to be trusted. mc global on issue
+/// 4's 16 targets, extra white level, seed 1, the database's reflectance at 1M photons
+/// ([`crate::dilution_db::DATABASE_REFLECTANCE_PHOTONS`]): pigment-fit w0 0.5 0.113 %, 2
+/// 0.092 %; without device noise on the targets 1 0.085 %, 2 0.077 %, 4 0.075 %. With session
+/// 6's 50 000-photon database w0 2 gave 0.104 % and 1 had been no better than 0.5 (README,
+/// "Reflectance term"). A single-sample fit has two coefficients for one reflectance and a
+/// profile, so its optimum hardly depends on w0.
+pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 2.0;
+
+/// The recipe's own w0 of the relative term (eq. 14, also inside local refinement). Session 6
+/// raised it to 2 while the sample and pigment fits kept 0.5; session 7 raised theirs to the same
+/// 2 ([`RELATIVE_REFLECTANCE_WEIGHT`]), and this stays a constant of its own so that the knob
+/// `TINTLAB_RECIPE_REFLECTANCE_WEIGHT` can still move the recipes alone.
+///
+/// Why larger than 0.5: a recipe is judged by its reflectance, and the target's profile carries
+/// measurement noise the recipe would otherwise trade reflectance for. Session 6 (fitted sets,
+/// 50 000-photon extra-white database, pigment fits at 0.5): w0 2 gave 0.122 % / 0.112 % (seeds
+/// 1 / 2) against 0.137 % / 0.135 % at 0.5, flat from 2 to 5.
 pub const RECIPE_RELATIVE_REFLECTANCE_WEIGHT: f64 = 2.0;
 
 /// Below this the measured reflectance is treated as this for the relative term's weight (a

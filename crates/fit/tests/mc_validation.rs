@@ -15,7 +15,8 @@
 //! - `VALIDATION_CACHE=DIR` keeps the database and the measured targets in DIR and reuses them,
 //!   so a fit or recipe change is re-validated in about a minute instead of 15;
 //! - `VALIDATION_SEED=N` another realisation of all the Monte Carlo (default 1);
-//! - `VALIDATION_DB_PHOTONS=RHO,PROFILE` the database's photons per band (default 50000,50000);
+//! - `VALIDATION_DB_PHOTONS=RHO,PROFILE` the database's photons per band (default
+//!   `DilutionSpec`'s 1000000,200000; session 6 and before 50000,50000);
 //! - `VALIDATION_DB_EXTRA_WHITE=0.003` every colour dilution set repeated at 0.3 % white too
 //!   (`simulate database --extra-white`; not the paper's design);
 //! - `VALIDATION_DB_MODEL_ONLY=1` the database measured by the Monte Carlo profile model itself
@@ -313,9 +314,12 @@ fn full_validation_meets_the_issue_targets() {
         "database photons per band: reflectance {}, profile {} (VALIDATION_DB_PHOTONS)",
         db_spec.measure.reflectance_photons, db_spec.measure.profile_photons
     );
-    let db_file = cache.as_ref().map(|d| match &db_photons {
-        None => d.join(format!("database{db_tag}.json")),
-        Some(v) => d.join(format!("database-{}{db_tag}.json", v.replace(',', "-"))),
+    // The photons are always in the name (session 6's cache files without them were 50 000).
+    let db_file = cache.as_ref().map(|d| {
+        d.join(format!(
+            "database-{}-{}{db_tag}.json",
+            db_spec.measure.reflectance_photons, db_spec.measure.profile_photons
+        ))
     });
     let db = match &db_file {
         Some(f) if f.exists() => tintlab_fit::database::Database::read(f).unwrap(),
@@ -461,6 +465,25 @@ fn full_validation_meets_the_issue_targets() {
     }
     println!("{}", table(&rows));
     println!("{}", side_by_side(&rows));
+    // VALIDATION_PRINT_RECIPES=1: every recipe beside its target's true fractions.
+    if std::env::var("VALIDATION_PRINT_RECIPES").as_deref() == Ok("1") {
+        let fmt = |m: &std::collections::BTreeMap<String, f64>| {
+            m.iter()
+                .filter(|(_, v)| **v > 0.0)
+                .map(|(k, v)| format!("{k} {:.4} %", 100.0 * v))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        for r in &rows {
+            println!(
+                "{:<22} {:<6} recipe: {} | true: {}",
+                r.target,
+                r.method,
+                fmt(&r.recipe),
+                fmt(&r.true_fractions)
+            );
+        }
+    }
     let s = summarise(&rows);
     if models.len() < 2 {
         println!("one model only (VALIDATION_MODELS): no assertions");
