@@ -88,3 +88,38 @@ fn bench_validate_refuses_extra_white_with_a_given_database() {
     let e = fails(&["bench", "validate", "--extra-white=0.5"]);
     assert!(e.contains("cure limit"), "{e}");
 }
+
+/// `--reflectance-photons` sets the reflectance's photons apart from the profile's (the
+/// validation's database: 1M and 200k); each sample records both, and 0 is refused.
+#[test]
+fn reflectance_photons_are_set_apart_from_the_profiles() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("db.json").display().to_string();
+    let args = [
+        "simulate",
+        "database",
+        "--pigments",
+        "data/pigments/papas2013-table1.json",
+        "--out",
+        &out,
+        "--levels",
+        "2",
+        "--photons",
+        "20000",
+        "--reflectance-photons",
+        "30000",
+    ];
+    support::cli::ok(&args);
+    let db: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let samples = db["samples"].as_array().unwrap();
+    assert!(!samples.is_empty());
+    for s in samples {
+        let how = s["measurement"]["provenance"]["importer"].as_str().unwrap();
+        assert!(how.contains("30000 + 20000 photons per band"), "{how}");
+    }
+    let mut zero = args.to_vec();
+    *zero.last_mut().unwrap() = "0";
+    let e = fails(&zero);
+    assert!(e.contains("--reflectance-photons 0"), "{e}");
+}

@@ -291,7 +291,11 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
     if a.photons == 0 || a.reflectance_photons == Some(0) {
         anyhow::bail!(
             "{} 0: simulate at least one photon packet",
-            if a.photons == 0 { "--photons" } else { "--reflectance-photons" }
+            if a.photons == 0 {
+                "--photons"
+            } else {
+                "--reflectance-photons"
+            }
         );
     }
     let truth = PigmentSet::read(&a.pigments)?;

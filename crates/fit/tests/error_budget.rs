@@ -513,8 +513,9 @@ fn budget_recipe_factors() {
     };
     let start = std::time::Instant::now();
     // The database's own measurement: `BUDGET_DB_PHOTONS` reflectance photons (default 50000,
-    // the validation's); `BUDGET_PIGMENT_WEIGHT` fixes eq. 7's weight of the pigment fit (default:
-    // each scanned weight, as for the recipe).
+    // session 6's validation database; the validation's is now 1000000);
+    // `BUDGET_PIGMENT_WEIGHT` fixes eq. 7's weight of the pigment fit (default: each scanned
+    // weight, as for the recipe).
     let db_photons = env_u64("BUDGET_DB_PHOTONS", 50_000);
     let pigment_weight: Option<f64> = std::env::var("BUDGET_PIGMENT_WEIGHT")
         .ok()
