@@ -242,7 +242,7 @@ pub struct SimulateDatabaseArgs {
     #[arg(long, default_value_t = 50_000)]
     pub photons: u64,
     /// Photon packets per band of each sample's reflectance (default: --photons). Its Monte
-    /// Carlo noise at 50 000 is several times the simulated device's 0.1 %.
+    /// Carlo noise at 50 000 (about 0.3-0.4 %) is several times the simulated device's 0.1 %.
     #[arg(long = "reflectance-photons", value_name = "N")]
     pub reflectance_photons: Option<u64>,
     /// Relative noise added to each reflectance (device noise), e.g. 0.001 = 0.1 %.

@@ -61,8 +61,9 @@ pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
 /// ([`crate::dilution_db::DATABASE_REFLECTANCE_PHOTONS`]): pigment-fit w0 0.5 0.113 %, 2
 /// 0.092 %; without device noise on the targets 1 0.085 %, 2 0.077 %, 4 0.075 %. With session
 /// 6's 50 000-photon database w0 2 gave 0.104 % and 1 had been no better than 0.5 (README,
-/// "Reflectance term"). A single-sample fit has two coefficients for one reflectance and a
-/// profile, so its optimum hardly depends on w0.
+/// "Reflectance term"). Single-sample fits moved little (the demo's S-yellow-2.31705 %: albedo
+/// 0.99941 -> 0.99945, sigma_a 0.000919 -> 0.000870 1/mm) and `tests/mc_sample_fit.rs`'s
+/// recovery grid still passes.
 pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 2.0;
 
 /// The recipe's own w0 of the relative term (eq. 14, also inside local refinement). Session 6
