@@ -158,4 +158,57 @@ fn small_build_then_check_and_use() {
         "--json",
     ]);
     assert!(l["reflectance"].as_f64().unwrap() > 0.0);
+
+    // One extra albedo node in the last interval of the thick columns (22.4, 1e4, semi-infinite).
+    let refined_dir = dir.path().join("refined");
+    let refined_dir_text = refined_dir.display().to_string();
+    let refine = |extra: &[&str]| -> Vec<String> {
+        let mut args = vec![
+            "table",
+            "refine-top",
+            "--base",
+            &file_text,
+            "--out",
+            &refined_dir_text,
+            "--target-se",
+            "0.05",
+            "--tau-max",
+            "inf",
+        ];
+        args.extend_from_slice(extra);
+        args.into_iter().map(String::from).collect()
+    };
+    let args = refine(&["--sub-intervals", "2", "--json"]);
+    let r = json(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(r["convention"], "device_45_0");
+    assert_eq!(r["albedo"].as_array().unwrap().len(), 1);
+    assert_eq!(
+        (r["first_column"].as_u64(), r["n_columns"].as_u64()),
+        (Some(1), Some(3))
+    );
+    let refined_file = refined_dir
+        .join("reflectance_tables.json")
+        .display()
+        .to_string();
+    let l = json(&[
+        "table",
+        "lookup",
+        "--albedo",
+        "0.96",
+        "--optical-thickness",
+        "50",
+        "--convention",
+        "device_45_0",
+        "--table",
+        &refined_file,
+        "--json",
+    ]);
+    assert!(l["reflectance"].as_f64().unwrap() > 0.3);
+    for (extra, needle) in [
+        (&["--sub-intervals", "1"][..], "2 to 64 parts"),
+        (&["--tau-min", "3"][..], "share one random"),
+    ] {
+        let args = refine(extra);
+        fails_with(&args.iter().map(String::as_str).collect::<Vec<_>>(), needle);
+    }
 }

@@ -6,7 +6,7 @@ use anyhow::{Context as _, Result};
 use clap::{Args, Subcommand};
 use serde_json::json;
 use tintlab_optics::reflectance_table::{
-    self, BuildSpec, Convention, FineRegion, ReflectanceTables, SHIPPED_FILE_NAME,
+    self, BuildSpec, Convention, FineRegion, ReflectanceTables, TopSpec, SHIPPED_FILE_NAME,
 };
 
 use super::mc::parse_thickness;
@@ -23,6 +23,9 @@ pub enum TableCommand {
     /// Rebuild both tables (device_45_0 and normal_diffuse_sce) by Monte Carlo (minutes, all cores),
     /// or one of them (--convention, keeping the other and the profiles from --base).
     Build(BuildArgs),
+    /// Add albedo nodes inside the last albedo interval (0.99941-0.99999) of one convention's
+    /// thick columns by Monte Carlo, copying everything else from --base.
+    RefineTop(RefineTopArgs),
     /// Re-simulate random table entries and report the largest deviation in standard errors.
     Check(CheckArgs),
     /// Interpolated reflectance at an albedo and optical thickness.
@@ -99,6 +102,37 @@ pub struct BuildArgs {
     /// included) and simulate only the fine region.
     #[arg(long = "keep-outside-fine", requires_all = ["base", "fine_se"])]
     pub keep_outside_fine: bool,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct RefineTopArgs {
+    /// The table file to refine (its grid, cells and profiles are kept).
+    #[arg(long, value_name = "FILE")]
+    pub base: PathBuf,
+    /// Directory to write reflectance_tables.json into (default: the shipped data/tables).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// The convention to refine.
+    #[arg(long, value_parser = parse_convention, default_value = "device_45_0")]
+    pub convention: Convention,
+    /// Split the last albedo interval into this many parts (uniform in sqrt(1 - albedo)).
+    #[arg(long = "sub-intervals", default_value_t = TopSpec::default().sub_intervals)]
+    pub sub_intervals: usize,
+    /// Smallest optical-thickness node refined (at least 10).
+    #[arg(long = "tau-min", default_value_t = TopSpec::default().tau_min)]
+    pub tau_min: f64,
+    /// Largest optical-thickness node refined (`inf` includes the semi-infinite one).
+    #[arg(long = "tau-max", default_value_t = TopSpec::default().tau_max, value_parser = parse_thickness)]
+    pub tau_max: f64,
+    /// Relative standard error every new cell stops at.
+    #[arg(long = "target-se", default_value_t = TopSpec::default().target_relative_se)]
+    pub target_se: f64,
+    /// Base random seed.
+    #[arg(long, default_value_t = TopSpec::default().seed)]
+    pub seed: u64,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -192,6 +226,7 @@ fn tau_text(tau: f64) -> String {
 pub fn run(args: &TableArgs, _ctx: &Context) -> Result<()> {
     match &args.command {
         TableCommand::Build(a) => build(a),
+        TableCommand::RefineTop(a) => refine_top(a),
         TableCommand::Check(a) => check(a),
         TableCommand::Lookup(a) => {
             let tables = load(&a.file)?;
@@ -300,6 +335,59 @@ fn build(a: &BuildArgs) -> Result<()> {
                 spec.profile_radii.map(|r| r.n_radii).unwrap_or(0),
                 bytes as f64 / 1e3,
                 tables.build.seconds
+            )
+        },
+    )
+}
+
+fn refine_top(a: &RefineTopArgs) -> Result<()> {
+    let spec = TopSpec {
+        sub_intervals: a.sub_intervals,
+        tau_min: a.tau_min,
+        tau_max: a.tau_max,
+        target_relative_se: a.target_se,
+        seed: a.seed,
+        ..TopSpec::default()
+    };
+    let base = ReflectanceTables::load(&a.base)
+        .with_context(|| format!("the base table file {}", a.base.display()))?;
+    let out_dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| crate::paths::shipped_data_dir().join("tables"));
+    std::fs::create_dir_all(&out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))?;
+    let out = out_dir.join(SHIPPED_FILE_NAME);
+    let bar = progress_bar(0, "simulating extra top nodes");
+    let created = Some(chrono::Utc::now().to_rfc3339());
+    let tables =
+        reflectance_table::refine_top(&base, a.convention, &spec, created, &|done, total| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64)
+        })?;
+    bar.finish_and_clear();
+    write_atomically(&out, &tables.to_json())?;
+    let r = tables
+        .table(a.convention)
+        .top_refinement
+        .as_ref()
+        .expect("refine_top adds the refinement");
+    let seconds = r.build.seconds;
+    tracing::info!(file = %out.display(), seconds, "table refinement done");
+    emit(
+        a.json,
+        &json!({ "file": out.display().to_string(), "seconds": seconds,
+                 "convention": a.convention.as_str(), "albedo": r.albedo,
+                 "first_column": r.first_column, "n_columns": r.n_columns }),
+        || {
+            format!(
+                "wrote {}: {} extra albedo nodes ({:.6} .. {:.6}) in {} {} columns in {seconds:.0} s",
+                out.display(),
+                r.albedo.len(),
+                r.albedo[0],
+                r.albedo[r.albedo.len() - 1],
+                r.n_columns,
+                a.convention
             )
         },
     )

@@ -261,18 +261,56 @@ pub fn optimise_recipe(
     let fits = fit_measurement(model, target)?;
     let max_total = opts.max_total_fraction.unwrap_or(set.max_total_fraction);
     let c0 = linear_initial(set, &fits, max_total)?;
-    let mut result = optimise_with_own_fit(model, set, target, opts, &c0, &fits)?;
+    let mut result = with_second_starts(model, set, target, opts, &c0, &fits)?;
+    result.seconds = start.elapsed().as_secs_f64();
+    Ok(result)
+}
+
+/// [`optimise_recipe`] from the start `c0` (fractions in the set's pigment order) instead of the
+/// linear solve, second starts included.
+pub fn optimise_recipe_from(
+    model: &dyn ForwardModel,
+    set: &PigmentSet,
+    target: &Measurement,
+    opts: &RecipeOptions,
+    c0: &DVector<f64>,
+) -> Result<RecipeResult> {
+    let start = Instant::now();
+    check_inputs(target, set, opts)?;
+    if c0.len() != set.pigment_names().len() {
+        return Err(FitError::Invalid(format!(
+            "a recipe start needs {} fractions (one per pigment of the set), got {}",
+            set.pigment_names().len(),
+            c0.len()
+        )));
+    }
+    let fits = fit_measurement(model, target)?;
+    let mut result = with_second_starts(model, set, target, opts, c0, &fits)?;
+    result.seconds = start.elapsed().as_secs_f64();
+    Ok(result)
+}
+
+/// The solve from `c0`, and when it ends out of gamut the solves from each of its pigments alone.
+fn with_second_starts(
+    model: &dyn ForwardModel,
+    set: &PigmentSet,
+    target: &Measurement,
+    opts: &RecipeOptions,
+    c0: &DVector<f64>,
+    fits: &BTreeMap<Band, BandFit>,
+) -> Result<RecipeResult> {
+    let mut result = optimise_with_own_fit(model, set, target, opts, c0, fits)?;
     if !result.in_gamut {
-        // The linear start can sit where a trace of a strong pigment dominates and the solver
-        // walks from there into a poor corner (a thick-white target ended at no pigment at all,
-        // 70 % off in reflectance, from white 1.04 % plus 0.01 % each of green and red; white
-        // alone from the same amount reaches 0.05 %). An in-gamut result is kept as it is; for
-        // one out of gamut, each pigment of the start alone is tried too and the lowest
-        // objective wins, so the reported shortfall is the best the optimiser can find.
+        // A start can sit where a trace of a strong pigment dominates and the solver walks from
+        // there into a poor corner (a thick-white target ended at no pigment at all, 70 % off in
+        // reflectance, from white 1.04 % plus 0.01 % each of green and red; white alone from the
+        // same amount reaches 0.05 %). An in-gamut result is kept as it is; for one out of
+        // gamut, each pigment of the start alone is tried too and the lowest objective wins, so
+        // the reported shortfall is the best the optimiser can find.
         let targets = band_targets(target)?;
         let mut best = objective_of(&result, &targets);
-        for alt in single_pigment_starts(&c0) {
-            let r = optimise_with_own_fit(model, set, target, opts, &alt, &fits)?;
+        for alt in single_pigment_starts(c0) {
+            let r = optimise_with_own_fit(model, set, target, opts, &alt, fits)?;
             let o = objective_of(&r, &targets);
             if o < best {
                 best = o;
@@ -280,7 +318,6 @@ pub fn optimise_recipe(
             }
         }
     }
-    result.seconds = start.elapsed().as_secs_f64();
     Ok(result)
 }
 

@@ -1,18 +1,19 @@
-//! A recipe whose linear start leads the solver into a poor corner, and the second starts that
-//! recover it (`recipe::optimise_recipe`).
+//! A recipe start that leads the solver into a poor corner, and the second starts that recover
+//! it (`recipe::optimise_recipe`, `recipe::optimise_recipe_from`).
 //!
 //! Fixtures: `thick-white-target.json` is the validation benchmark's thick-white target (white
 //! 1 % in 20 mm, seed 1, measured by Monte Carlo: `tests/mc_validation.rs`);
 //! `pigments-w0-1.json` the pigment set fitted from that benchmark's Monte Carlo database with
-//! `TINTLAB_REFLECTANCE_WEIGHT=1`. With the recipe's reflectance weight at 0.1, the start from
-//! the linear solve (white 1.04 % plus 0.01 % each of green and red) ends at no pigment at all,
-//! 70 % off in reflectance. The test sets both weights itself; it is the only test in this
-//! binary, so the environment is its own. If the shipped tables change, the first assertion may
-//! stop reproducing the failure: regenerate the fixtures as above and look for another case.
+//! `TINTLAB_REFLECTANCE_WEIGHT=1`. With the recipe's reflectance weight at 0.1, the start the
+//! linear solve gave with session 7's tables (white 1.04 % plus 0.01 % each of green and red) ends
+//! at no pigment at all, 70 % off in reflectance. Since session 8's extra table nodes near
+//! albedo 1 the linear solve starts elsewhere (white 1.01 %, red 3e-7 %) and succeeds at once, so
+//! the test now gives the solver that poor start itself. The test sets both weights itself; it is
+//! the only test in this binary, so the environment is its own. If the shipped tables change, the
+//! first assertion may stop reproducing the failure: look for another start or case.
 
 use tintlab_fit::forward::{model_for, workspace_data_dir, ProfileModel};
-use tintlab_fit::recipe::{linear_initial, optimise_from, optimise_recipe, RecipeOptions};
-use tintlab_fit::sample_fit::fit_measurement;
+use tintlab_fit::recipe::{optimise_from, optimise_recipe, optimise_recipe_from, RecipeOptions};
 use tintlab_measure::Measurement;
 use tintlab_model::PigmentSet;
 
@@ -29,16 +30,41 @@ fn an_out_of_gamut_start_is_retried_from_single_pigments() {
     let model = model_for(ProfileModel::Mc, Some(1.0), &workspace_data_dir()).unwrap();
     let opts = RecipeOptions::default();
 
-    // The linear start alone fails (this is what the second starts are for).
-    let fits = fit_measurement(model.as_ref(), &target).unwrap();
-    let c0 = linear_initial(&set, &fits, set.max_total_fraction).unwrap();
-    let first = optimise_from(model.as_ref(), &set, &target, &opts, &c0).unwrap();
+    // Session 7's linear start: one solve from it fails (this is what the second starts are for).
+    let names = set.pigment_names();
+    let poor = nalgebra::DVector::from_iterator(
+        names.len(),
+        names.iter().map(|n| match *n {
+            "white" => 0.0104,
+            "green" | "red" => 0.0001,
+            _ => 0.0,
+        }),
+    );
+    let first = optimise_from(model.as_ref(), &set, &target, &opts, &poor).unwrap();
     assert!(
         !first.in_gamut && first.distance > 1.0,
         "the fixture no longer reproduces the poor start (distance {}, fractions {:?}): see the module docs",
         first.distance,
         first.fractions
     );
+    // From it, the second starts recover the recipe checked below.
+    let recovered = optimise_recipe_from(model.as_ref(), &set, &target, &opts, &poor).unwrap();
+    assert!(
+        recovered.in_gamut && recovered.distance < 0.01,
+        "{recovered:?}"
+    );
+    assert!((0.009..0.011).contains(&recovered.fractions["white"]));
+    // A start of the wrong length is refused.
+    let e = optimise_recipe_from(
+        model.as_ref(),
+        &set,
+        &target,
+        &opts,
+        &nalgebra::DVector::zeros(2),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("needs 6 fractions"), "{e}");
 
     // The recipe: white alone, about the target's 1 %, in gamut.
     let r = optimise_recipe(model.as_ref(), &set, &target, &opts).unwrap();

@@ -16,7 +16,8 @@
 //! which MCML's Rd and adding-doubling's UR1 - specular include) is exact; above the last finite node it blends into the semi-infinite column, which
 //! it equals for tau beyond that node (the last finite node, tau = 1e4, is already more than 50
 //! diffusion lengths at albedo 0.99999). Albedos above the top node (0.99999) extrapolate linearly
-//! in s to albedo 1.
+//! in s to albedo 1. The last albedo interval has extra nodes in the thick columns
+//! ([`TopRefinement`]), interpolated by a non-uniform Hermite spline there.
 //!
 //! The file is versioned JSON (`format_version`); readers ignore fields they do not know, so
 //! later versions can add per-cell data (radial profiles) without breaking this reader.
@@ -33,7 +34,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::OpticsError;
 use crate::profile_table::ProfileTable;
 pub use build::{
-    build, check, rebuild_convention, BuildSpec, CheckReport, CheckSample, FineRegion,
+    build, check, rebuild_convention, refine_top, BuildSpec, CheckReport, CheckSample, FineRegion,
+    TopSpec,
 };
 
 /// The `format` field of a table file.
@@ -188,6 +190,78 @@ pub struct Table {
     pub reflectance: Vec<Vec<f64>>,
     pub std_error: Vec<Vec<f64>>,
     pub photons: Vec<Vec<u64>>,
+    /// Extra albedo nodes inside the last albedo interval for a range of thick columns (absent
+    /// in files before session 8). See [`TopRefinement`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub top_refinement: Option<TopRefinement>,
+}
+
+/// Extra albedo nodes between the grid's last two albedo nodes (0.99941 and 0.99999 in the
+/// shipped grid), simulated for the optical-thickness columns `first_column ..
+/// first_column + n_columns` only.
+///
+/// Why: a slab of optical thickness tau at albedo near 1 turns from the semi-infinite
+/// behaviour (rho ~ 1 - c s, s = sqrt(1 - albedo)) to the conservative slab's (rho flat in s)
+/// around s ~ 1 / tau, and from tau ~ 10 on that knee falls inside the last interval, 0.021 wide
+/// in s. One Catmull-Rom segment there read up to 0.90 % below fresh Monte Carlo (tau 58.6,
+/// albedo 0.99988; -0.41 % at tau 17, -0.66 % at tau 100, and the semi-infinite column +0.4 %
+/// above: session 8, `tintlab mc` against `tintlab table lookup` at 1M photons), and the white
+/// dilution set's brightest samples sit exactly there. With three extra nodes the shipped table
+/// is within 0.07 % on average (mean absolute) of 15 fresh 2M-photon runs there
+/// (`table_shipped.rs`). Thin columns need no extra nodes (their knee is at s > 0.06), and a thin
+/// column shares one random stream over its albedos, which extra nodes with their own photon
+/// counts would break.
+///
+/// Along albedo the refined columns are interpolated by a cubic Hermite spline on the merged,
+/// non-uniform nodes with three-point tangents (which is Catmull-Rom wherever the spacing is
+/// uniform); the other columns keep the uniform Catmull-Rom.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TopRefinement {
+    /// Albedo of each extra node, increasing, strictly inside the grid's last albedo interval.
+    pub albedo: Vec<f64>,
+    /// The first refined optical-thickness column (grid index) ...
+    pub first_column: usize,
+    /// ... and how many consecutive columns are refined (the semi-infinite one may be among them).
+    pub n_columns: usize,
+    /// Values, `[extra node][refined column - first_column]`.
+    pub reflectance: Vec<Vec<f64>>,
+    pub std_error: Vec<Vec<f64>>,
+    pub photons: Vec<Vec<u64>>,
+    /// How the extra nodes were simulated (`kept_from_base` describes the rest of the file).
+    pub build: Box<BuildInfo>,
+}
+
+impl TopRefinement {
+    fn validate(&self, grid: &Grid, convention: Convention) -> Result<(), OpticsError> {
+        let n = grid.n_albedo;
+        let (lo, hi) = (grid.albedo[n - 2], grid.albedo[n - 1]);
+        let inside = !self.albedo.is_empty()
+            && self.albedo.windows(2).all(|w| w[0] < w[1])
+            && self.albedo[0] > lo
+            && self.albedo[self.albedo.len() - 1] < hi;
+        let columns = self.n_columns > 0 && self.first_column + self.n_columns <= grid.n_tau;
+        let k = self.albedo.len();
+        fn shaped<T>(rows: &[Vec<T>], k: usize, cols: usize) -> bool {
+            rows.len() == k && rows.iter().all(|r| r.len() == cols)
+        }
+        let shape = shaped(&self.reflectance, k, self.n_columns)
+            && shaped(&self.std_error, k, self.n_columns)
+            && shaped(&self.photons, k, self.n_columns);
+        let values = self
+            .reflectance
+            .iter()
+            .flatten()
+            .all(|v| v.is_finite() && *v >= 0.0);
+        if inside && columns && shape && values {
+            Ok(())
+        } else {
+            Err(OpticsError::Other(format!(
+                "the {convention} table's top refinement is malformed: it needs increasing albedos strictly between \
+                 {lo} and {hi}, columns inside the grid's {} and {} x {} finite non-negative entries",
+                grid.n_tau, k, self.n_columns
+            )))
+        }
+    }
 }
 
 /// How a table file was made.
@@ -295,7 +369,66 @@ pub struct ReflectanceTables {
 
 /// Derived data, not part of a table's identity (equal whether or not it has been computed).
 #[derive(Debug, Clone, Default)]
-struct ScaledCache([std::sync::OnceLock<Vec<Vec<f64>>>; 2]);
+struct ScaledCache([std::sync::OnceLock<Scaled>; 2]);
+
+/// One convention's interpolated quantity (see [`ReflectanceTables::scaled_node`]) at every node.
+#[derive(Debug, Clone)]
+struct Scaled {
+    /// `[albedo node][optical-thickness node]` on the grid.
+    rows: Vec<Vec<f64>>,
+    top: Option<ScaledTop>,
+}
+
+/// The extra nodes of a [`TopRefinement`], scaled like the grid's.
+#[derive(Debug, Clone)]
+struct ScaledTop {
+    /// Albedo coordinate (fractional grid index) of every node of a refined column: the grid's
+    /// nodes up to the second last, the extra nodes, the last.
+    coords: Vec<f64>,
+    first_column: usize,
+    n_columns: usize,
+    /// `[extra node][refined column - first_column]`.
+    rows: Vec<Vec<f64>>,
+}
+
+impl Scaled {
+    /// The interpolated quantity at albedo coordinate `u` and optical-thickness coordinate `v`.
+    fn value(&self, u: f64, v: f64) -> f64 {
+        match &self.top {
+            None => catmull_rom(self.rows.len(), u, |i| eval_1d(&self.rows[i], v)),
+            // Along albedo first, column by column, since the refined columns have more nodes.
+            Some(_) => catmull_rom(self.rows[0].len(), v, |j| self.column(j, u)),
+        }
+    }
+
+    /// Column `j` interpolated along albedo at coordinate `u`.
+    fn column(&self, j: usize, u: f64) -> f64 {
+        match &self.top {
+            Some(t) if (t.first_column..t.first_column + t.n_columns).contains(&j) => {
+                let n = self.rows.len();
+                let k = t.rows.len();
+                hermite(&t.coords, u, |m| {
+                    if m + 1 < n {
+                        self.rows[m][j]
+                    } else if m + 1 < n + k {
+                        t.rows[m + 1 - n][j - t.first_column]
+                    } else {
+                        self.rows[n - 1][j]
+                    }
+                })
+            }
+            _ => catmull_rom(self.rows.len(), u, |i| self.rows[i][j]),
+        }
+    }
+
+    /// Albedo coordinates of every node any column has (the bracketing knots of an inversion).
+    fn knots(&self) -> Vec<f64> {
+        match &self.top {
+            Some(t) => t.coords.clone(),
+            None => (0..self.rows.len()).map(|i| i as f64).collect(),
+        }
+    }
+}
 
 impl PartialEq for ScaledCache {
     fn eq(&self, _: &Self) -> bool {
@@ -413,6 +546,9 @@ impl ReflectanceTables {
                     "the {c} table holds a negative or non-finite reflectance"
                 )));
             }
+            if let Some(r) = &t.top_refinement {
+                r.validate(g, c)?;
+            }
         }
         if let Some(p) = &self.profiles {
             p.validate(g)?;
@@ -443,28 +579,50 @@ impl ReflectanceTables {
     }
 
     /// The interpolated quantity of every node (see [`Self::scaled_node`]), computed once.
-    fn scaled(&self, convention: Convention) -> &[Vec<f64>] {
+    fn scaled(&self, convention: Convention) -> &Scaled {
         let cache = match convention {
             Convention::Device45_0 => &self.scaled_cache.0[0],
             Convention::NormalDiffuseSce => &self.scaled_cache.0[1],
         };
         cache.get_or_init(|| {
             let t = self.table(convention);
-            t.reflectance
+            let tau = |j: usize| self.grid.tau_at(j).unwrap_or(f64::INFINITY);
+            let rows = t
+                .reflectance
                 .iter()
                 .map(|row| {
                     row.iter()
                         .enumerate()
-                        .map(|(j, &r)| {
-                            self.scaled_node(
-                                convention,
-                                r,
-                                self.grid.tau_at(j).unwrap_or(f64::INFINITY),
-                            )
-                        })
+                        .map(|(j, &r)| self.scaled_node(convention, r, tau(j)))
                         .collect()
                 })
-                .collect()
+                .collect();
+            let top = t.top_refinement.as_ref().map(|r| {
+                let n = self.grid.n_albedo;
+                let coords = (0..n - 1)
+                    .map(|i| i as f64)
+                    .chain(r.albedo.iter().map(|&a| self.grid.albedo_coordinate(a)))
+                    .chain([(n - 1) as f64])
+                    .collect();
+                ScaledTop {
+                    coords,
+                    first_column: r.first_column,
+                    n_columns: r.n_columns,
+                    rows: r
+                        .reflectance
+                        .iter()
+                        .map(|row| {
+                            row.iter()
+                                .enumerate()
+                                .map(|(jj, &v)| {
+                                    self.scaled_node(convention, v, tau(r.first_column + jj))
+                                })
+                                .collect()
+                        })
+                        .collect(),
+                }
+            });
+            Scaled { rows, top }
         })
     }
 
@@ -491,10 +649,9 @@ impl ReflectanceTables {
             "the reduced albedo must be a number in [0, 1]",
         )?;
         check_tau(optical_thickness)?;
-        let rows = self.scaled(convention);
         let v = self.tau_coordinate(optical_thickness);
         let u = self.grid.albedo_coordinate(albedo);
-        let q = catmull_rom(rows.len(), u, |i| eval_1d(&rows[i], v));
+        let q = self.scaled(convention).value(u, v);
         Ok(self.unscattered_reflectance(convention, optical_thickness)
             + interaction_probability(optical_thickness) * q)
     }
@@ -528,13 +685,18 @@ impl ReflectanceTables {
         let unscattered = self.unscattered_reflectance(convention, optical_thickness);
         let target = (reflectance - unscattered) / p;
         let v = self.tau_coordinate(optical_thickness);
-        let column: Vec<f64> = self
-            .scaled(convention)
-            .iter()
-            .map(|row| eval_1d(row, v))
-            .collect();
+        let scaled = self.scaled(convention);
+        // Without extra nodes the column is one uniform spline: evaluate its nodes once.
+        let uniform: Option<Vec<f64>> = scaled
+            .top
+            .is_none()
+            .then(|| scaled.rows.iter().map(|row| eval_1d(row, v)).collect());
+        let f = |u: f64| match &uniform {
+            Some(column) => eval_1d(column, u),
+            None => scaled.value(u, v),
+        };
         let u_top = self.grid.albedo_coordinate(1.0);
-        let (lo, hi) = (eval_1d(&column, 0.0), eval_1d(&column, u_top));
+        let (lo, hi) = (f(0.0), f(u_top));
         if target < lo || target > hi {
             return Err(OpticsError::Other(format!(
                 "reflectance {reflectance} is outside what a slab of optical thickness {tau_text} can show in the {convention} \
@@ -544,16 +706,15 @@ impl ReflectanceTables {
             )));
         }
         // Nodes, then the extrapolated stretch to albedo 1: the first bracketing segment.
-        let n = column.len();
-        let mut knots: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let mut knots = scaled.knots();
         knots.push(u_top);
         for w in knots.windows(2) {
             let (mut a, mut b) = (w[0], w[1]);
-            let (mut fa, fb) = (eval_1d(&column, a) - target, eval_1d(&column, b) - target);
+            let (mut fa, fb) = (f(a) - target, f(b) - target);
             if fa * fb <= 0.0 {
                 for _ in 0..60 {
                     let m = 0.5 * (a + b);
-                    let fm = eval_1d(&column, m) - target;
+                    let fm = f(m) - target;
                     if fm * fa <= 0.0 {
                         b = m;
                     } else {
@@ -660,9 +821,72 @@ pub(crate) fn catmull_rom_segment(p0: f64, p1: f64, p2: f64, p3: f64, t: f64) ->
         + (3.0 * p1 - p0 - 3.0 * p2 + p3) * t3)
 }
 
+/// Cubic Hermite interpolation through the values `get(0..x.len())` at the increasing nodes `x`,
+/// at `u`, with three-point tangents (the derivative of the parabola through a node and its
+/// neighbours): on uniform nodes this is exactly [`catmull_rom`], ends included (one-sided end
+/// tangents, clamped before the first node, the last segment's slope beyond the last).
+fn hermite(x: &[f64], u: f64, get: impl Fn(usize) -> f64) -> f64 {
+    let n = x.len();
+    if u <= x[0] {
+        return get(0);
+    }
+    if u >= x[n - 1] {
+        let (a, b) = (get(n - 2), get(n - 1));
+        return b + (u - x[n - 1]) * (b - a) / (x[n - 1] - x[n - 2]);
+    }
+    let k = (x.partition_point(|&xi| xi <= u) - 1).min(n - 2);
+    let h = x[k + 1] - x[k];
+    let (p1, p2) = (get(k), get(k + 1));
+    let slope = (p2 - p1) / h;
+    let tangent = |xl: f64, xm: f64, xr: f64, pl: f64, pm: f64, pr: f64| {
+        let (hl, hr) = (xm - xl, xr - xm);
+        (hr * (pm - pl) / hl + hl * (pr - pm) / hr) / (hl + hr)
+    };
+    let m1 = if k == 0 {
+        slope
+    } else {
+        tangent(x[k - 1], x[k], x[k + 1], get(k - 1), p1, p2)
+    };
+    let m2 = if k + 2 >= n {
+        slope
+    } else {
+        tangent(x[k], x[k + 1], x[k + 2], p1, p2, get(k + 2))
+    };
+    let t = (u - x[k]) / h;
+    let (t2, t3) = (t * t, t * t * t);
+    (2.0 * t3 - 3.0 * t2 + 1.0) * p1
+        + (t3 - 2.0 * t2 + t) * h * m1
+        + (-2.0 * t3 + 3.0 * t2) * p2
+        + (t3 - t2) * h * m2
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn hermite_is_catmull_rom_on_uniform_nodes_and_exact_for_quadratics_on_any() {
+        let p: Vec<f64> = (0..8).map(|i| ((i as f64) * 0.7).sin()).collect();
+        let x: Vec<f64> = (0..8).map(|i| i as f64).collect();
+        for k in 0..=90 {
+            let u = -0.5 + k as f64 * 0.09;
+            let (a, b) = (hermite(&x, u, |i| p[i]), eval_1d(&p, u));
+            assert!((a - b).abs() < 1e-12, "u {u}: {a} vs {b}");
+        }
+        // Three-point tangents are exact for a parabola at interior nodes, so the spline is too
+        // (between interior nodes), however uneven the spacing.
+        let x = [0.0, 1.0, 2.0, 2.3, 2.5, 2.9, 4.0];
+        let q = |u: f64| 0.3 * u * u - u + 2.0;
+        for k in 0..=100 {
+            let u = 1.0 + k as f64 * 0.019;
+            let v = hermite(&x, u, |i| q(x[i]));
+            assert!((v - q(u)).abs() < 1e-12, "u {u}: {v} vs {}", q(u));
+        }
+        // Through every node.
+        for (i, &xi) in x.iter().enumerate() {
+            assert!((hermite(&x, xi, |m| q(x[m])) - q(x[i])).abs() < 1e-12);
+        }
+    }
 
     #[test]
     fn catmull_rom_passes_through_nodes_and_reproduces_cubics_inside() {

@@ -370,3 +370,184 @@ fn a_fine_region_rebuild_can_keep_everything_else_and_run_more_profile_photons()
     .unwrap_err();
     assert!(e.to_string().contains("fine region"), "{e}");
 }
+
+/// [`small`] with one extra albedo node in its last interval for its two thick columns
+/// (optical thickness 10 and semi-infinite), device convention.
+fn refined() -> &'static ReflectanceTables {
+    use tintlab_optics::reflectance_table::{refine_top, TopSpec};
+    static T: OnceLock<ReflectanceTables> = OnceLock::new();
+    T.get_or_init(|| {
+        let spec = TopSpec {
+            sub_intervals: 2,
+            tau_max: f64::INFINITY,
+            target_relative_se: 0.02,
+            batch_photons: 512,
+            ..TopSpec::default()
+        };
+        refine_top(
+            small(),
+            Convention::Device45_0,
+            &spec,
+            Some("test".into()),
+            &|_, _| {},
+        )
+        .unwrap()
+    })
+}
+
+#[test]
+fn a_top_refinement_adds_nodes_in_the_thick_columns_and_keeps_everything_else() {
+    let (base, t) = (small(), refined());
+    let c = Convention::Device45_0;
+    let r = t.table(c).top_refinement.as_ref().expect("refined");
+    let g = &t.grid;
+    // One node halfway (in sqrt(1 - albedo)) between the last two, for columns 3 (tau 10) and
+    // 4 (semi-infinite).
+    let (s_lo, s_hi) = ((1.0 - g.albedo[4]).sqrt(), (1.0 - g.albedo[5]).sqrt());
+    assert_eq!(r.albedo.len(), 1);
+    assert!((r.albedo[0] - (1.0 - (0.5 * (s_lo + s_hi)).powi(2))).abs() < 1e-12);
+    assert_eq!((r.first_column, r.n_columns), (3, 2));
+    assert_eq!(r.build.created.as_deref(), Some("test"));
+    for jj in 0..2 {
+        let (v, se) = (r.reflectance[0][jj], r.std_error[0][jj]);
+        assert!(v > 0.0 && se <= 0.02 * v, "column {jj}: {v} +- {se}");
+    }
+    // The grid, the other convention and the profiles are the base's.
+    assert_eq!(t.grid, base.grid);
+    assert_eq!(
+        t.table(Convention::NormalDiffuseSce),
+        base.table(Convention::NormalDiffuseSce)
+    );
+    assert_eq!(t.table(c).reflectance, base.table(c).reflectance);
+    assert!(t.has_profiles());
+    // Through every node, the extra ones included.
+    for (j, tau) in [(3, 10.0), (4, f64::INFINITY)] {
+        for i in 0..g.n_albedo {
+            let v = t.lookup(c, g.albedo[i], tau).unwrap();
+            assert!((v - t.table(c).reflectance[i][j]).abs() < 1e-9, "{i} {j}");
+        }
+        let v = t.lookup(c, r.albedo[0], tau).unwrap();
+        assert!(
+            (v - r.reflectance[0][j - 3]).abs() < 1e-9,
+            "extra node, column {j}"
+        );
+    }
+    // Away from the extra nodes the interpolant is the base's: below albedo node 3 (the
+    // tangent at node 4 now sees the extra node, which moves the interval before it too), and
+    // in the last interval where the optical-thickness stencil has no refined column.
+    for tau in [0.2, 1.0, 2.15, 10.0, 30.0, f64::INFINITY] {
+        for a in [0.3, 0.7, 0.8] {
+            let (v, w) = (
+                t.lookup(c, a, tau).unwrap(),
+                base.lookup(c, a, tau).unwrap(),
+            );
+            assert!((v - w).abs() < 1e-12, "albedo {a} tau {tau}: {v} vs {w}");
+        }
+    }
+    for a in [0.97, 0.99] {
+        let (v, w) = (
+            t.lookup(c, a, 0.2).unwrap(),
+            base.lookup(c, a, 0.2).unwrap(),
+        );
+        assert!((v - w).abs() < 1e-12, "albedo {a}: {v} vs {w}");
+        let (v, w) = (
+            t.lookup(c, a, 10.0).unwrap(),
+            base.lookup(c, a, 10.0).unwrap(),
+        );
+        assert!(
+            v != w,
+            "albedo {a}: the refined column interpolates as before"
+        );
+    }
+    // Inversion round-trips inside the refined interval.
+    for a in [0.96, 0.98, 0.99, 0.995] {
+        for tau in [10.0, 30.0, f64::INFINITY] {
+            let v = t.lookup(c, a, tau).unwrap();
+            let back = t.invert(c, v, tau).unwrap();
+            assert!((back - a).abs() < 1e-9, "albedo {a} tau {tau}: back {back}");
+        }
+    }
+    // The file keeps it; a rebuild of the convention carries it over.
+    // (JSON parsing may differ in the last bit.)
+    let again = ReflectanceTables::from_json(&t.to_json()).unwrap();
+    let back = again.table(c).top_refinement.as_ref().expect("kept");
+    assert_eq!((back.first_column, back.n_columns), (3, 2));
+    assert_eq!(back.photons, r.photons);
+    assert_eq!(back.build, r.build);
+    for (x, y) in back.reflectance[0].iter().zip(&r.reflectance[0]) {
+        assert!((x - y).abs() <= 1e-15 * y, "{x} vs {y}");
+    }
+    let (v, w) = (
+        again.lookup(c, 0.99, 30.0).unwrap(),
+        t.lookup(c, 0.99, 30.0).unwrap(),
+    );
+    assert!((v - w).abs() < 1e-14, "{v} vs {w}");
+    let rebuilt = tintlab_optics::reflectance_table::rebuild_convention(
+        t,
+        c,
+        &small_spec(),
+        None,
+        &|_, _| {},
+    )
+    .unwrap();
+    assert_eq!(rebuilt.table(c).top_refinement.as_ref(), Some(r));
+}
+
+#[test]
+fn bad_top_refinements_are_refused() {
+    use tintlab_optics::reflectance_table::{refine_top, TopSpec};
+    let c = Convention::Device45_0;
+    let refuse = |spec: TopSpec, needle: &str| {
+        let e = refine_top(small(), c, &spec, None, &|_, _| {})
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle), "{e}");
+    };
+    refuse(
+        TopSpec {
+            sub_intervals: 1,
+            ..TopSpec::default()
+        },
+        "2 to 64 parts",
+    );
+    refuse(
+        TopSpec {
+            tau_min: 2.0,
+            ..TopSpec::default()
+        },
+        "share one random",
+    );
+    refuse(
+        TopSpec {
+            tau_min: 20.0,
+            tau_max: 30.0,
+            ..TopSpec::default()
+        },
+        "no optical-thickness node",
+    );
+    refuse(
+        TopSpec {
+            target_relative_se: 0.0,
+            ..TopSpec::default()
+        },
+        "standard error must be > 0",
+    );
+    // A file whose extra nodes leave the last interval, or lack entries, does not load.
+    let text = refined().to_json();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let top = &mut v["tables"]["device_45_0"]["top_refinement"];
+    top["albedo"][0] = serde_json::json!(0.5);
+    let e = ReflectanceTables::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("top refinement is malformed"), "{e}");
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["tables"]["device_45_0"]["top_refinement"]["reflectance"][0]
+        .as_array_mut()
+        .unwrap()
+        .pop();
+    let e = ReflectanceTables::from_json(&v.to_string())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("top refinement is malformed"), "{e}");
+}

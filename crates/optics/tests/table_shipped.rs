@@ -270,6 +270,72 @@ fn thin_slabs_below_the_first_node() {
         .contains("optical thickness 0"));
 }
 
+#[derive(Deserialize)]
+struct McFixture {
+    points: Vec<McPoint>,
+}
+#[derive(Deserialize)]
+struct McPoint {
+    albedo: f64,
+    optical_thickness: Option<f64>,
+    device_reflectance: f64,
+    std_error: f64,
+}
+
+/// The device table in its last albedo interval (0.99941-0.99999), where a thick slab turns from
+/// the semi-infinite behaviour to the conservative slab's, against fresh 2M-photon runs at 15
+/// points between the extra nodes (fixture from `make_last_albedo_interval_mc.py`, 0.065 % SE
+/// each): the mean and the mean absolute relative difference within 0.1 %, every point within
+/// 0.35 % (the table's extra entries have 0.1 % SE). The same file without its extra nodes is
+/// off by 0.35 % in the mean absolute difference (session 8): the check can tell.
+#[test]
+fn device_table_matches_fresh_simulation_in_its_last_albedo_interval() {
+    let fx: McFixture =
+        serde_json::from_str(include_str!("fixtures/last_albedo_interval_mc.json")).unwrap();
+    let t = tables();
+    let c = Convention::Device45_0;
+    let mut v: serde_json::Value = serde_json::from_str(&t.to_json()).unwrap();
+    v["tables"]["device_45_0"]
+        .as_object_mut()
+        .unwrap()
+        .remove("top_refinement")
+        .expect("the shipped device table has extra top nodes");
+    let unrefined = ReflectanceTables::from_json(&v.to_string()).unwrap();
+    let (mut mean, mut mean_abs, mut mean_abs_unrefined, mut worst) = (0.0, 0.0, 0.0, 0.0f64);
+    let n = fx.points.len() as f64;
+    for p in &fx.points {
+        let tau = p.optical_thickness.unwrap_or(f64::INFINITY);
+        let rel = t.lookup(c, p.albedo, tau).unwrap() / p.device_reflectance - 1.0;
+        let rel_unrefined =
+            unrefined.lookup(c, p.albedo, tau).unwrap() / p.device_reflectance - 1.0;
+        eprintln!(
+            "albedo {} tau {tau}: table {:+.3} % (without the extra nodes {:+.3} %), MC +- {:.3} %",
+            p.albedo,
+            100.0 * rel,
+            100.0 * rel_unrefined,
+            100.0 * p.std_error / p.device_reflectance
+        );
+        mean += rel / n;
+        mean_abs += rel.abs() / n;
+        mean_abs_unrefined += rel_unrefined.abs() / n;
+        worst = worst.max(rel.abs());
+    }
+    eprintln!(
+        "mean {:+.3} %, mean absolute {:.3} % (without the extra nodes {:.3} %), worst {:.3} %",
+        100.0 * mean,
+        100.0 * mean_abs,
+        100.0 * mean_abs_unrefined,
+        100.0 * worst
+    );
+    assert!(mean.abs() <= 0.001, "mean {mean}");
+    assert!(mean_abs <= 0.001, "mean absolute {mean_abs}");
+    assert!(worst <= 0.0035, "worst {worst}");
+    assert!(
+        mean_abs_unrefined >= 0.003,
+        "without the extra nodes: {mean_abs_unrefined}"
+    );
+}
+
 /// The copy compiled into the library is the shipped file.
 #[test]
 fn embedded_copy_is_the_shipped_file() {

@@ -434,12 +434,22 @@ fn build_conventions(
                 reflectance: vec![vec![0.0; grid.n_tau]; grid.n_albedo],
                 std_error: vec![vec![0.0; grid.n_tau]; grid.n_albedo],
                 photons: vec![vec![0; grid.n_tau]; grid.n_albedo],
+                top_refinement: None,
             },
         );
     }
     let n_r = spec.profile_radii.map(|r| r.n_radii).unwrap_or(0);
     let mut profile_mean = vec![vec![vec![0.0; n_r]; grid.n_tau]; grid.n_albedo];
     let mut profile_se = profile_mean.clone();
+    // A rebuilt convention keeps the base's extra top nodes: they are independent runs of the
+    // same slabs, simulated to their own standard error.
+    if let Some(b) = base {
+        for c in conventions {
+            if let Some(t) = tables.get_mut(c) {
+                t.top_refinement = b.table(*c).top_refinement.clone();
+            }
+        }
+    }
     for (&(c, i, j), r) in cells.iter().zip(results) {
         let cell = r?;
         if let Some((mean, se)) = cell.profile {
@@ -507,6 +517,194 @@ fn build_conventions(
     };
     t.validate()?;
     Ok(t)
+}
+
+/// Extra albedo nodes for one convention of a table file ([`super::TopRefinement`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopSpec {
+    /// The last albedo interval is split into this many parts, uniform in sqrt(1 - albedo)
+    /// (`sub_intervals - 1` extra nodes).
+    pub sub_intervals: usize,
+    /// The optical-thickness columns refined: every node in [tau_min, tau_max] (the semi-infinite
+    /// one when tau_max is infinite). tau_min >= [`super::SHARED_STREAM_BELOW_TAU`].
+    pub tau_min: f64,
+    pub tau_max: f64,
+    /// Relative standard error the extra cells stop at.
+    pub target_relative_se: f64,
+    /// Seed, batches and absolute floor of the runs (the grid and indices come from the base).
+    pub seed: u64,
+    pub batch_photons: u64,
+    pub min_batches: u64,
+    pub max_batches: u64,
+    pub absolute_se_floor: f64,
+}
+
+impl Default for TopSpec {
+    /// The shipped file's refinement (session 8).
+    fn default() -> Self {
+        let b = BuildSpec::default();
+        Self {
+            sub_intervals: 4,
+            tau_min: 10.0,
+            tau_max: 300.0,
+            target_relative_se: 0.001,
+            seed: b.seed,
+            batch_photons: b.batch_photons,
+            min_batches: b.min_batches,
+            max_batches: b.max_batches,
+            absolute_se_floor: b.absolute_se_floor,
+        }
+    }
+}
+
+/// Add extra albedo nodes inside the last albedo interval of `base`'s `convention` table, for
+/// the columns `spec` names, by Monte Carlo; everything else is copied from `base` (an existing
+/// refinement of that convention is replaced). `progress(done, total)` counts the new cells.
+pub fn refine_top(
+    base: &ReflectanceTables,
+    convention: Convention,
+    spec: &TopSpec,
+    created: Option<String>,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ReflectanceTables, OpticsError> {
+    base.validate()?;
+    let g = &base.grid;
+    if !(2..=64).contains(&spec.sub_intervals) {
+        return Err(OpticsError::Other(format!(
+            "table refinement: split the last albedo interval into 2 to 64 parts (got {})",
+            spec.sub_intervals
+        )));
+    }
+    if !(spec.tau_min >= super::SHARED_STREAM_BELOW_TAU && spec.tau_max >= spec.tau_min) {
+        return Err(OpticsError::Other(format!(
+            "table refinement: refine optical thickness {} .. {} only from {} up (thinner columns share one random \
+             stream over their albedos, and their reflectance has no knee near albedo 1), with tau_max >= tau_min",
+            spec.tau_min,
+            spec.tau_max,
+            super::SHARED_STREAM_BELOW_TAU
+        )));
+    }
+    if !(spec.target_relative_se > 0.0 && spec.absolute_se_floor >= 0.0)
+        || spec.batch_photons == 0
+        || spec.min_batches == 0
+        || spec.max_batches < spec.min_batches
+    {
+        return Err(OpticsError::Other(
+            "table refinement: the target standard error must be > 0, batch_photons and min_batches > 0, \
+             max_batches >= min_batches"
+                .into(),
+        ));
+    }
+    let columns: Vec<usize> = (0..g.n_tau)
+        .filter(|&j| {
+            let t = g.tau_at(j).unwrap_or(f64::INFINITY);
+            t >= spec.tau_min && t <= spec.tau_max
+        })
+        .collect();
+    let (Some(&first_column), Some(&last_column)) = (columns.first(), columns.last()) else {
+        return Err(OpticsError::Other(format!(
+            "table refinement: no optical-thickness node lies in {} .. {}",
+            spec.tau_min, spec.tau_max
+        )));
+    };
+    let n = g.n_albedo;
+    let (s_lo, s_hi) = (
+        (1.0 - g.albedo[n - 2]).sqrt(),
+        (1.0 - g.albedo[n - 1]).sqrt(),
+    );
+    let albedo: Vec<f64> = (1..spec.sub_intervals)
+        .map(|k| {
+            let s = s_lo + (s_hi - s_lo) * k as f64 / spec.sub_intervals as f64;
+            1.0 - s * s
+        })
+        .collect();
+    let cell_spec = BuildSpec {
+        n_above: base.optics.n_above,
+        n_slab: base.optics.n_slab,
+        n_below: base.optics.n_below,
+        seed: spec.seed,
+        batch_photons: spec.batch_photons,
+        min_batches: spec.min_batches,
+        max_batches: spec.max_batches,
+        target_relative_se: spec.target_relative_se,
+        absolute_se_floor: spec.absolute_se_floor,
+        profile_radii: None,
+        fine: None,
+        ..BuildSpec::default()
+    };
+    cell_spec.slab(0.5, Some(1.0)).validate()?;
+    let started = std::time::Instant::now();
+    let mut cells: Vec<(usize, usize)> = (0..albedo.len())
+        .flat_map(|k| (first_column..=last_column).map(move |j| (k, j)))
+        .collect();
+    // Thick columns (the expensive ones) first, so the parallel tail is short.
+    cells.sort_by_key(|&(k, j)| std::cmp::Reverse(j * albedo.len() + k));
+    let total = cells.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<Result<Cell, OpticsError>> = cells
+        .par_iter()
+        .with_max_len(1)
+        .map(|&(k, j)| {
+            let tau = g.tau_at(j);
+            // Albedo index n + k: a stream no grid cell uses (every refined column is thick
+            // enough to have a stream per cell).
+            let seed = cell_seed(spec.seed, convention, n + k, j, tau);
+            let r = simulate_cell(
+                &cell_spec,
+                convention,
+                cell_spec.slab(albedo[k], tau),
+                tau,
+                seed,
+            );
+            progress(
+                done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1,
+                total,
+            );
+            r
+        })
+        .collect();
+    let n_columns = last_column + 1 - first_column;
+    let mut reflectance = vec![vec![0.0; n_columns]; albedo.len()];
+    let mut std_error = reflectance.clone();
+    let mut photons = vec![vec![0u64; n_columns]; albedo.len()];
+    for (&(k, j), r) in cells.iter().zip(results) {
+        let cell = r?;
+        reflectance[k][j - first_column] = cell.value;
+        std_error[k][j - first_column] = cell.std_error;
+        photons[k][j - first_column] = cell.photons;
+    }
+    let mut out = base.clone();
+    out.scaled_cache = Default::default();
+    out.simulator_version = SIMULATOR_VERSION;
+    out.crate_version = env!("CARGO_PKG_VERSION").to_string();
+    let record = BuildInfo {
+        seed: spec.seed,
+        batch_photons: spec.batch_photons,
+        min_batches: spec.min_batches,
+        max_batches: spec.max_batches,
+        target_relative_se: spec.target_relative_se,
+        absolute_se_floor: spec.absolute_se_floor,
+        threads: rayon::current_num_threads(),
+        seconds: started.elapsed().as_secs_f64(),
+        created,
+        fine: None,
+        kept_from_base: None,
+        seeding: Seeding::Cell,
+    };
+    out.tables
+        .get_mut(&convention)
+        .expect("a validated file has both conventions")
+        .top_refinement = Some(super::TopRefinement {
+        albedo,
+        first_column,
+        n_columns,
+        reflectance,
+        std_error,
+        photons,
+        build: Box::new(record),
+    });
+    out.validate()?;
+    Ok(out)
 }
 
 /// One re-simulated table entry.
