@@ -394,10 +394,15 @@ struct ScaledTop {
 impl Scaled {
     /// The interpolated quantity at albedo coordinate `u` and optical-thickness coordinate `v`.
     fn value(&self, u: f64, v: f64) -> f64 {
+        // Below albedo node n - 3 the refined columns' spline is the uniform one (its segments
+        // there use tangents at nodes up to n - 3, which the extra nodes do not change).
+        let n = self.rows.len();
         match &self.top {
-            None => catmull_rom(self.rows.len(), u, |i| eval_1d(&self.rows[i], v)),
-            // Along albedo first, column by column, since the refined columns have more nodes.
-            Some(_) => catmull_rom(self.rows[0].len(), v, |j| self.column(j, u)),
+            Some(_) if u >= (n - 3) as f64 => {
+                // Along albedo first, column by column, since the refined columns have more nodes.
+                catmull_rom(self.rows[0].len(), v, |j| self.column(j, u))
+            }
+            _ => catmull_rom(n, u, |i| eval_1d(&self.rows[i], v)),
         }
     }
 
