@@ -291,13 +291,7 @@ fn build(a: &BuildArgs) -> Result<()> {
         keep_outside_fine: a.keep_outside_fine,
         ..BuildSpec::default()
     };
-    let out_dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| crate::paths::shipped_data_dir().join("tables"));
-    std::fs::create_dir_all(&out_dir)
-        .with_context(|| format!("cannot create {}", out_dir.display()))?;
-    let out = out_dir.join(SHIPPED_FILE_NAME);
+    let out = out_file(a.out.as_deref())?;
     let grid = spec.grid()?;
     let conventions = if a.convention.is_some() { 1 } else { 2 };
     let bar = progress_bar(
@@ -351,13 +345,7 @@ fn refine_top(a: &RefineTopArgs) -> Result<()> {
     };
     let base = ReflectanceTables::load(&a.base)
         .with_context(|| format!("the base table file {}", a.base.display()))?;
-    let out_dir = a
-        .out
-        .clone()
-        .unwrap_or_else(|| crate::paths::shipped_data_dir().join("tables"));
-    std::fs::create_dir_all(&out_dir)
-        .with_context(|| format!("cannot create {}", out_dir.display()))?;
-    let out = out_dir.join(SHIPPED_FILE_NAME);
+    let out = out_file(a.out.as_deref())?;
     let bar = progress_bar(0, "simulating extra top nodes");
     let created = Some(chrono::Utc::now().to_rfc3339());
     let tables =
@@ -391,6 +379,17 @@ fn refine_top(a: &RefineTopArgs) -> Result<()> {
             )
         },
     )
+}
+
+/// `DIR/reflectance_tables.json` for `--out DIR` (created if needed; default the shipped
+/// data/tables).
+fn out_file(out: Option<&Path>) -> Result<PathBuf> {
+    let out_dir = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| crate::paths::shipped_data_dir().join("tables"));
+    std::fs::create_dir_all(&out_dir)
+        .with_context(|| format!("cannot create {}", out_dir.display()))?;
+    Ok(out_dir.join(SHIPPED_FILE_NAME))
 }
 
 /// Write to a temporary file beside `path`, then rename: a crash never leaves half a table.

@@ -498,18 +498,8 @@ fn build_conventions(
         },
         grid,
         build: BuildInfo {
-            seed: spec.seed,
-            batch_photons: spec.batch_photons,
-            min_batches: spec.min_batches,
-            max_batches: spec.max_batches,
-            target_relative_se: spec.target_relative_se,
-            absolute_se_floor: spec.absolute_se_floor,
-            threads: rayon::current_num_threads(),
-            seconds: started.elapsed().as_secs_f64(),
-            created,
-            fine: spec.fine,
             kept_from_base,
-            seeding: Seeding::Cell,
+            ..record_of(spec, started, created)
         },
         tables,
         profiles,
@@ -677,20 +667,7 @@ pub fn refine_top(
     out.scaled_cache = Default::default();
     out.simulator_version = SIMULATOR_VERSION;
     out.crate_version = env!("CARGO_PKG_VERSION").to_string();
-    let record = BuildInfo {
-        seed: spec.seed,
-        batch_photons: spec.batch_photons,
-        min_batches: spec.min_batches,
-        max_batches: spec.max_batches,
-        target_relative_se: spec.target_relative_se,
-        absolute_se_floor: spec.absolute_se_floor,
-        threads: rayon::current_num_threads(),
-        seconds: started.elapsed().as_secs_f64(),
-        created,
-        fine: None,
-        kept_from_base: None,
-        seeding: Seeding::Cell,
-    };
+    let record = record_of(&cell_spec, started, created);
     out.tables
         .get_mut(&convention)
         .expect("a validated file has both conventions")
@@ -705,6 +682,24 @@ pub fn refine_top(
     });
     out.validate()?;
     Ok(out)
+}
+
+/// The build record of a run of `spec` that started at `started` (no base file).
+fn record_of(spec: &BuildSpec, started: std::time::Instant, created: Option<String>) -> BuildInfo {
+    BuildInfo {
+        seed: spec.seed,
+        batch_photons: spec.batch_photons,
+        min_batches: spec.min_batches,
+        max_batches: spec.max_batches,
+        target_relative_se: spec.target_relative_se,
+        absolute_se_floor: spec.absolute_se_floor,
+        threads: rayon::current_num_threads(),
+        seconds: started.elapsed().as_secs_f64(),
+        created,
+        fine: spec.fine,
+        kept_from_base: None,
+        seeding: Seeding::Cell,
+    }
 }
 
 /// One re-simulated table entry.
