@@ -32,6 +32,10 @@ use crate::sample_fit::{confidences, fit_measurement, BandFit};
 pub struct LocalOptions {
     pub max_rounds: usize,
     pub k_reg: f64,
+    /// Pigments (or `base`) whose coefficients the weighted fits keep at the global set's
+    /// (`TINTLAB_LOCAL_FIXED=base,white`, an experiment knob; empty is the paper's eq. 15, every
+    /// pigment free).
+    pub fixed: Vec<String>,
     pub recipe: RecipeOptions,
 }
 
@@ -43,6 +47,14 @@ impl Default for LocalOptions {
                 .ok()
                 .and_then(|v| v.parse().ok())
                 .unwrap_or(1e-4),
+            fixed: std::env::var("TINTLAB_LOCAL_FIXED")
+                .map(|v| {
+                    v.split(',')
+                        .filter(|x| !x.is_empty())
+                        .map(str::to_string)
+                        .collect()
+                })
+                .unwrap_or_default(),
             recipe: RecipeOptions::default(),
         }
     }
@@ -144,6 +156,21 @@ pub fn local_recipe(
     }
     let mut order: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     order.push(PigmentSet::BASE.to_string());
+    if let Some(p) = opts.fixed.iter().find(|p| !order.contains(p)) {
+        return Err(FitError::Invalid(format!(
+            "cannot keep '{p}' fixed: the pigment set '{}' has {}",
+            global_set.name,
+            order.join(", ")
+        )));
+    }
+    let free: Vec<usize> = (0..order.len())
+        .filter(|&i| !opts.fixed.contains(&order[i]))
+        .collect();
+    if free.is_empty() {
+        return Err(FitError::Invalid(
+            "every pigment is kept fixed: the local fits would have nothing to refine".into(),
+        ));
+    }
     let conc: Vec<Vec<f64>> = ctx
         .db
         .samples
@@ -199,7 +226,7 @@ pub fn local_recipe(
                     model,
                     rows,
                     coef[b].clone(),
-                    (0..order.len()).collect(),
+                    free.clone(),
                     &solver,
                     *band,
                     "local",
@@ -227,7 +254,16 @@ pub fn local_recipe(
     result.iterations = rounds;
     result.iteration_distances = distances;
     result.seconds = start.elapsed().as_secs_f64();
-    result.model = format!("{} (local, k_reg {})", model.name(), opts.k_reg);
+    result.model = if opts.fixed.is_empty() {
+        format!("{} (local, k_reg {})", model.name(), opts.k_reg)
+    } else {
+        format!(
+            "{} (local, k_reg {}, {} fixed)",
+            model.name(),
+            opts.k_reg,
+            opts.fixed.join(", ")
+        )
+    };
     Ok(result)
 }
 

@@ -377,6 +377,39 @@ fn local_method_runs_at_most_five_rounds_and_reports_each() {
 }
 
 #[test]
+fn local_method_can_keep_base_and_white_at_the_global_set() {
+    let db = database();
+    let set = truth();
+    let ctx = LocalContext::new(model(), db).unwrap();
+    let f = fr(&[("white", 0.0005), ("black", 0.0001), ("blue", 0.00005)]);
+    let m = measure_by_model(
+        "t",
+        &slabs_of(&set.mix(&f).unwrap(), Some(2.0), 1.41),
+        model(),
+        &quiet(),
+    )
+    .unwrap();
+    let with = |fixed: &[&str]| LocalOptions {
+        fixed: fixed.iter().map(|p| p.to_string()).collect(),
+        ..LocalOptions::default()
+    };
+    let r = local_recipe(model(), &set, &ctx, &m, &with(&["base", "white"])).unwrap();
+    assert!(r.distance < 1e-4, "{}", r.distance);
+    assert!(r.model.contains("base, white fixed"), "{}", r.model);
+    // A name the set does not have, and nothing left free: clear errors, not a silent default.
+    let e = local_recipe(model(), &set, &ctx, &m, &with(&["whyte"]))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cannot keep 'whyte' fixed"), "{e}");
+    let mut all: Vec<&str> = set.pigment_names();
+    all.push("base");
+    let e = local_recipe(model(), &set, &ctx, &m, &with(&all))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("nothing to refine"), "{e}");
+}
+
+#[test]
 fn bad_inputs_give_clear_errors() {
     let set = truth();
     let f = fr(&[("white", 0.002)]);
