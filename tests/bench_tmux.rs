@@ -168,9 +168,7 @@ fn bench_run_opens_the_bench_screen_weighs_resumes_after_a_kill_and_simulates() 
 
     // First run: the Bench screen opens on the plan; weigh s1 (master batch, then base).
     let t = Tmux::start(session_name("bench"), &bench_cmd(&p, &port_args));
-    let s = t.wait_for("Now — plan #", 20);
-    assert!(s.contains("table2.json"), "{s}");
-    assert!(s.contains("MT-SICS balance on"), "{s}");
+    t.wait_for_all(&["Now — plan #", "table2.json", "MT-SICS balance on"], 20);
     let (first, w1) = weigh_on_port(&t, &p, &sim, 0);
     let (second, w2) = weigh_on_port(&t, &p, &sim, 1);
     assert_eq!((first.step_id.as_str(), first.input_index), ("s1", 0));
@@ -212,21 +210,21 @@ fn bench_run_opens_the_bench_screen_weighs_resumes_after_a_kill_and_simulates() 
     let t = Tmux::start(session_name("bench-rerun"), &cmd);
     let (_, next) = lab_state(&p.db, &p.plan);
     let next = next.unwrap();
-    let s = t.wait_for(
-        &format!(
-            "Step {} ({}), addition {} of",
-            next.step_id,
-            next.step_index + 1,
-            next.input_index + 1
-        ),
+    assert_eq!(next.step_id, "s2");
+    // The step to resume, the last confirmed weighing and the progress, on one screen.
+    t.wait_for_all(
+        &[
+            &format!(
+                "Step {} ({}), addition {} of",
+                next.step_id,
+                next.step_index + 1,
+                next.input_index + 1
+            ),
+            &format!("Last confirmed: {:.2} g of base", w2.actual_g),
+            "1/",
+        ],
         20,
     );
-    assert_eq!(next.step_id, "s2");
-    assert!(
-        s.contains(&format!("Last confirmed: {:.2} g of base", w2.actual_g)),
-        "the last confirmed weighing is shown:\n{s}"
-    );
-    assert!(s.contains("1/"), "{s}");
     let (third, w3) = weigh_on_port(&t, &p, &sim, 2);
     assert_eq!((third.step_id.as_str(), third.input_index), ("s2", 0));
     assert_eq!(w3.operator, "carol");

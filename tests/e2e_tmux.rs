@@ -32,8 +32,7 @@ fn demo_recipe_plan_and_two_bench_weighings_in_tmux() {
     t.keys(&["5"]);
     t.wait_for("Targets (r: recipe)", 5);
     t.keys(&["j", "r"]);
-    let s = t.wait_for("in a 150 g part", 120);
-    assert!(s.contains("target: strawberry yogurt drink"), "{s}");
+    t.wait_for_all(&["in a 150 g part", "target: strawberry yogurt drink"], 120);
 
     // The plan, then the bench from it.
     t.keys(&["7"]);
@@ -55,8 +54,8 @@ fn demo_recipe_plan_and_two_bench_weighings_in_tmux() {
             t.wait_for("1/", 10);
         }
     }
-    let s = t.wait_for("steps done", 5);
-    assert!(s.contains(": 1/"), "the first step is done:\n{s}");
+    // The first step is done.
+    t.wait_for_all(&["steps done", ": 1/"], 5);
     t.keys(&["q"]);
     std::thread::sleep(Duration::from_millis(500));
 

@@ -43,8 +43,7 @@ fn import_store_refit_and_store_in_tmux() {
     t.keys(&["4"]);
     t.wait_for("samples, mean", 60);
     t.keys(&["f"]);
-    let s = t.wait_for("(not stored)", 120);
-    assert!(s.contains("refit"), "{s}");
+    t.wait_for_all(&["(not stored)", "refit"], 120);
     t.keys(&["s"]);
     t.wait_for("made it the pigment set in use", 10);
     t.keys(&["q"]);

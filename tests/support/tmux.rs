@@ -95,6 +95,26 @@ impl Tmux {
     }
 }
 
+impl Tmux {
+    /// [`Tmux::wait_for`] every one of `texts` on one screen. The app draws a frame in several
+    /// writes, so a capture can show one panel and not yet the next (seen on a loaded CI
+    /// machine): a test that checks several parts of a screen waits for all of them.
+    pub fn wait_for_all(&self, texts: &[&str], secs: u64) -> String {
+        let t0 = Instant::now();
+        loop {
+            let s = self.screen();
+            let missing: Vec<&str> = texts.iter().copied().filter(|t| !s.contains(t)).collect();
+            if missing.is_empty() {
+                return s;
+            }
+            if t0.elapsed() > Duration::from_secs(secs) {
+                panic!("timed out waiting for {missing:?}; the screen was:\n{s}");
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+}
+
 impl Drop for Tmux {
     fn drop(&mut self) {
         let _ = Command::new("tmux")
