@@ -21,7 +21,7 @@ use tintlab_fit::pigment_fit::{
 use tintlab_fit::recipe::{band_targets, optimise_recipe, recipe_bands, RecipeOptions};
 use tintlab_fit::sample_fit::{fit_band, SampleBandProblem};
 use tintlab_fit::synth::{measure_by_model, slabs_of, MeasureSpec};
-use tintlab_measure::ReflectanceConvention;
+use tintlab_measure::{Measurement, ReflectanceConvention};
 use tintlab_model::{Band, PigmentSet};
 
 fn model() -> &'static dyn ForwardModel {
@@ -350,11 +350,16 @@ fn global_pigment_fit_recovers_table1_in_a_model_world() {
     assert!(fit.samples.iter().all(|s| s.bands.len() == 5));
 }
 
-#[test]
-fn local_method_runs_at_most_five_rounds_and_reports_each() {
-    let db = database();
+/// The local method's case: the true set, the database's context, and a thin dark grey-blue
+/// target (2 mm) with its fractions, measured by the model.
+fn local_case() -> (
+    PigmentSet,
+    LocalContext<'static>,
+    BTreeMap<String, f64>,
+    Measurement,
+) {
     let set = truth();
-    let ctx = LocalContext::new(model(), db).unwrap();
+    let ctx = LocalContext::new(model(), database()).unwrap();
     let f = fr(&[("white", 0.0005), ("black", 0.0001), ("blue", 0.00005)]);
     let m = measure_by_model(
         "t",
@@ -363,6 +368,12 @@ fn local_method_runs_at_most_five_rounds_and_reports_each() {
         &quiet(),
     )
     .unwrap();
+    (set, ctx, f, m)
+}
+
+#[test]
+fn local_method_runs_at_most_five_rounds_and_reports_each() {
+    let (set, ctx, f, m) = local_case();
     let r = local_recipe(model(), &set, &ctx, &m, &LocalOptions::default()).unwrap();
     assert!(r.iterations >= 1 && r.iterations <= 5);
     assert_eq!(r.iteration_distances.len(), r.iterations + 1);
@@ -378,17 +389,7 @@ fn local_method_runs_at_most_five_rounds_and_reports_each() {
 
 #[test]
 fn local_method_can_keep_base_and_white_at_the_global_set() {
-    let db = database();
-    let set = truth();
-    let ctx = LocalContext::new(model(), db).unwrap();
-    let f = fr(&[("white", 0.0005), ("black", 0.0001), ("blue", 0.00005)]);
-    let m = measure_by_model(
-        "t",
-        &slabs_of(&set.mix(&f).unwrap(), Some(2.0), 1.41),
-        model(),
-        &quiet(),
-    )
-    .unwrap();
+    let (set, ctx, _, m) = local_case();
     let with = |fixed: &[&str]| LocalOptions {
         fixed: fixed.iter().map(|p| p.to_string()).collect(),
         ..LocalOptions::default()
