@@ -81,21 +81,9 @@ impl Tmux {
 
     /// Wait until the screen shows `text`; panics with the screen after `secs`.
     pub fn wait_for(&self, text: &str, secs: u64) -> String {
-        let t0 = Instant::now();
-        loop {
-            let s = self.screen();
-            if s.contains(text) {
-                return s;
-            }
-            if t0.elapsed() > Duration::from_secs(secs) {
-                panic!("timed out waiting for {text:?}; the screen was:\n{s}");
-            }
-            std::thread::sleep(Duration::from_millis(100));
-        }
+        self.wait_for_all(&[text], secs)
     }
-}
 
-impl Tmux {
     /// [`Tmux::wait_for`] every one of `texts` on one screen. The app draws a frame in several
     /// writes, so a capture can show one panel and not yet the next (seen on a loaded CI
     /// machine): a test that checks several parts of a screen waits for all of them.
