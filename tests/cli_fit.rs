@@ -108,6 +108,52 @@ fn database_pigment_fit_and_recipe() {
         "local"
     ])
     .contains("--database"));
+    // The local method's weights: a known name or a clear error; and only with --method local.
+    let local = |w: &str| {
+        err(&[
+            "recipe",
+            &p("target.json"),
+            "--pigments",
+            &p("set.json"),
+            "--method",
+            "local",
+            "--database",
+            &p("db.json"),
+            "--local-weights",
+            w,
+        ])
+    };
+    assert!(local("z").contains("unknown local weights 'z'"));
+    assert!(err(&[
+        "recipe",
+        &p("target.json"),
+        "--pigments",
+        &p("set.json"),
+        "--local-weights",
+        "paper"
+    ])
+    .contains("add --method local"));
+    let out: serde_json::Value = serde_json::from_str(&ok(&[
+        "recipe",
+        &p("target.json"),
+        "--pigments",
+        &p("set.json"),
+        "--method",
+        "local",
+        "--database",
+        &p("db.json"),
+        "--local-weights",
+        "similarity",
+        "--json",
+    ]))
+    .unwrap();
+    assert!(
+        out["model"]
+            .as_str()
+            .unwrap()
+            .contains("similarity weights"),
+        "{out}"
+    );
     assert!(err(&["recipe", &p("target.json")]).contains("--pigments"));
     assert!(
         err(&["--db", &p("lab.sqlite"), "recipe", &p("target.json")]).contains("no lab database")

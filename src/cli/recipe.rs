@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use tintlab_fit::local::{local_recipe, LocalContext, LocalOptions};
+use tintlab_fit::local::{local_recipe, LocalContext, LocalOptions, LocalWeights};
 use tintlab_fit::recipe::{optimise_recipe, RecipeOptions};
 
 use super::Context;
@@ -45,15 +45,28 @@ pub struct RecipeArgs {
     /// default with --db LAB: the lab's measured samples and replicas).
     #[arg(long, value_name = "DB.json")]
     pub database: Option<PathBuf>,
+    /// The local method's weights: `paper` (z D of eq. 16) or `similarity` (D alone). Default:
+    /// `similarity` with the `mc` profile model, `paper` with `qd` (README, "Fitting and recipes").
+    #[arg(long, value_name = "paper|similarity", value_parser = parse_local_weights)]
+    pub local_weights: Option<LocalWeights>,
     #[command(flatten)]
     pub model: super::pigments::ModelArgs,
     #[arg(long)]
     pub json: bool,
 }
 
+fn parse_local_weights(s: &str) -> std::result::Result<LocalWeights, String> {
+    s.parse().map_err(|e: tintlab_fit::FitError| e.to_string())
+}
+
 pub fn run(a: &RecipeArgs, ctx: &Context) -> Result<()> {
     if let Some(cmd) = &a.command {
         return super::recipe_correct::run(cmd, ctx);
+    }
+    if a.local_weights.is_some() && a.method != Method::Local {
+        anyhow::bail!(
+            "--local-weights applies to the local method: add --method local (or drop it)"
+        );
     }
     let set =
         super::recipe_correct::pigment_set(a.pigments.as_deref(), a.pigment_set.as_deref(), ctx)?;
@@ -79,6 +92,7 @@ pub fn run(a: &RecipeArgs, ctx: &Context) -> Result<()> {
                 &target,
                 &LocalOptions {
                     recipe: opts,
+                    weights: a.local_weights,
                     ..LocalOptions::default()
                 },
             )?

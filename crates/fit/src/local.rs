@@ -7,7 +7,8 @@
 //!   D_mixture(c1, c2) = normalize(c1) . normalize(c2)   (pigments only, no base)  (eq. 17)
 //!
 //! The weights are scaled so that the largest is one before k_reg is added ("around 1e-4
-//! relative to a unit maximum"). Each round starts the weighted fit from the previous round's
+//! relative to a unit maximum"). With the Monte Carlo profile model the z of eq. 16 is left out
+//! (w_m = D_mixture): its residuals are the samples' noise, not model error ([`LocalWeights`]). Each round starts the weighted fit from the previous round's
 //! coefficients (the first from the global set) and the recipe from the previous recipe.
 
 use std::collections::BTreeMap;
@@ -22,7 +23,7 @@ use tintlab_model::{Band, PigmentCoefficients, PigmentSet, BANDS};
 use crate::bounded_lm::SolverOptions;
 use crate::database::Database;
 use crate::error::{FitError, Result};
-use crate::forward::ForwardModel;
+use crate::forward::{ForwardModel, ProfileModel};
 use crate::mixture::Coefficients;
 use crate::pigment_fit::{concentrations, rows_for, run_stage};
 use crate::recipe::{check_inputs, optimise_from, optimise_recipe, RecipeOptions, RecipeResult};
@@ -36,7 +37,69 @@ pub struct LocalOptions {
     /// (`TINTLAB_LOCAL_FIXED=base,white`, an experiment knob; empty is the paper's eq. 15, every
     /// pigment free).
     pub fixed: Vec<String>,
+    /// Which factors of eq. 16 make the weights; `None` takes `TINTLAB_LOCAL_WEIGHTS` if set
+    /// (an experiment knob), else the forward model's default ([`LocalWeights::for_model`]).
+    pub weights: Option<LocalWeights>,
     pub recipe: RecipeOptions,
+}
+
+/// The factors of eq. 16's weight w_m = z_m D_mixture(c, c_m).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LocalWeights {
+    /// z_m D_mixture(c, c_m), eq. 16.
+    Paper,
+    /// D_mixture(c, c_m) alone (z_m = 1).
+    Similarity,
+}
+
+impl LocalWeights {
+    /// The default for a profile model. z of eq. 10 is a confidence in the *model's* fit of a
+    /// sample: it down-weights the quarter of the database with the largest residuals. With
+    /// `qd` those residuals carry diffusion's model error (the validation database's median
+    /// residual is 1.09-1.18 times what the samples' own noise gives, band by band), so z
+    /// keeps the local fits on samples the model can explain. With `mc` they are the samples'
+    /// noise (median 0.99-1.05 times it: `budget_residuals_against_noise` in
+    /// `tests/error_budget.rs`), z only re-weights noise, and the local method came out worse
+    /// than the global one; with D alone it was better on every seed (README, "Fitting and
+    /// recipes").
+    pub fn for_model(model: ProfileModel) -> LocalWeights {
+        match model {
+            ProfileModel::Qd => LocalWeights::Paper,
+            ProfileModel::Mc => LocalWeights::Similarity,
+        }
+    }
+
+    /// `opts.weights`, else `TINTLAB_LOCAL_WEIGHTS`, else [`LocalWeights::for_model`].
+    pub fn resolve(opts: &LocalOptions, model: ProfileModel) -> Result<LocalWeights> {
+        if let Some(w) = opts.weights {
+            return Ok(w);
+        }
+        match std::env::var("TINTLAB_LOCAL_WEIGHTS") {
+            Ok(v) => v.parse(),
+            Err(_) => Ok(LocalWeights::for_model(model)),
+        }
+    }
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            LocalWeights::Paper => "paper",
+            LocalWeights::Similarity => "similarity",
+        }
+    }
+}
+
+impl std::str::FromStr for LocalWeights {
+    type Err = FitError;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "paper" => Ok(LocalWeights::Paper),
+            "similarity" => Ok(LocalWeights::Similarity),
+            other => Err(FitError::Invalid(format!(
+                "unknown local weights '{other}': use paper (z D of eq. 16) or similarity (D alone)"
+            ))),
+        }
+    }
 }
 
 impl Default for LocalOptions {
@@ -55,6 +118,7 @@ impl Default for LocalOptions {
                         .collect()
                 })
                 .unwrap_or_default(),
+            weights: None,
             recipe: RecipeOptions::default(),
         }
     }
@@ -107,7 +171,7 @@ impl<'a> LocalContext<'a> {
     }
 
     pub fn with_fits(db: &'a Database, sample_fits: Vec<BTreeMap<Band, BandFit>>) -> Self {
-        let confidences = BANDS
+        let z = BANDS
             .iter()
             .map(|b| {
                 confidences(
@@ -121,7 +185,7 @@ impl<'a> LocalContext<'a> {
         LocalContext {
             db,
             sample_fits,
-            confidences,
+            confidences: z,
         }
     }
 }
@@ -154,6 +218,7 @@ pub fn local_recipe(
             opts.k_reg
         )));
     }
+    let weighting = LocalWeights::resolve(opts, model.profile_model())?;
     let mut order: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     order.push(PigmentSet::BASE.to_string());
     if let Some(p) = opts.fixed.iter().find(|p| !order.contains(p)) {
@@ -213,7 +278,10 @@ pub fn local_recipe(
             .enumerate()
             .map(|(b, band)| {
                 let w: Vec<f64> = (0..all.len())
-                    .map(|m| ctx.confidences[b][m] * similarity[m])
+                    .map(|m| match weighting {
+                        LocalWeights::Paper => ctx.confidences[b][m] * similarity[m],
+                        LocalWeights::Similarity => similarity[m],
+                    })
                     .collect();
                 let wmax = w.iter().copied().fold(0.0, f64::max);
                 let weights: Vec<f64> = w
@@ -254,16 +322,17 @@ pub fn local_recipe(
     result.iterations = rounds;
     result.iteration_distances = distances;
     result.seconds = start.elapsed().as_secs_f64();
-    result.model = if opts.fixed.is_empty() {
-        format!("{} (local, k_reg {})", model.name(), opts.k_reg)
-    } else {
-        format!(
-            "{} (local, k_reg {}, {} fixed)",
-            model.name(),
-            opts.k_reg,
-            opts.fixed.join(", ")
-        )
-    };
+    result.model = format!(
+        "{} (local, {} weights, k_reg {}{})",
+        model.name(),
+        weighting.as_str(),
+        opts.k_reg,
+        if opts.fixed.is_empty() {
+            String::new()
+        } else {
+            format!(", {} fixed", opts.fixed.join(", "))
+        }
+    );
     Ok(result)
 }
 

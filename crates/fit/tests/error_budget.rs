@@ -757,18 +757,8 @@ fn budget_database_at_the_truth() {
         for (b, (band, bm)) in s.measurement.bands.iter().enumerate() {
             let target = BandTarget::from_band(bm, ReflectanceConvention::Device45_0).unwrap();
             let d = target.distance_of(mc.as_ref(), &slabs[b]).unwrap();
-            // E expected from the profile's own noise alone: the cube root carries a third of the
-            // relative error, E weights the squared differences by `weights`.
-            let (r_in, _) = bm.profile.points_in(bm.fit_range.r0_mm, bm.fit_range.r1_mm);
-            let se = bm.profile.std_error.as_ref().unwrap();
-            let e_noise: f64 = r_in
-                .iter()
-                .zip(&target.weights)
-                .map(|(r, w)| {
-                    let i = bm.profile.r_mm.iter().position(|x| x == r).unwrap();
-                    w * (se[i] / bm.profile.value[i] / 3.0).powi(2)
-                })
-                .sum();
+            // E expected from the profile's own noise alone.
+            let e_noise = tintlab_fit::sample_fit::profile_noise(bm);
             let model_rho = mc
                 .reflectance(&slabs[b], ReflectanceConvention::Device45_0)
                 .unwrap();
@@ -812,6 +802,50 @@ fn budget_database_at_the_truth() {
             se / n,
             en / n
         );
+    }
+}
+
+/// Each database sample's residual (eq. 7's F at its single-sample fit, the d_m of eq. 10)
+/// against what its own measurement noise alone gives (`sample_fit::noise_residual`), per band
+/// and profile model: the median ratio says whether the z confidences of eq. 10 see model error
+/// (ratio above 1) or only noise (near 1), which is why the local method leaves z out with `mc`
+/// (`tintlab_fit::local::LocalWeights`). `BUDGET_DATABASE=FILE` (required, e.g. a
+/// `VALIDATION_CACHE` database).
+#[test]
+#[ignore = "needs BUDGET_DATABASE; see module docs"]
+fn budget_residuals_against_noise() {
+    use tintlab_fit::forward::{model_for, ProfileModel};
+    use tintlab_fit::local::LocalContext;
+    use tintlab_fit::sample_fit::{noise_residual, percentile};
+    let Some(db) = budget_database() else {
+        return;
+    };
+    println!(
+        "model band   n  residual/noise: min   25 %  median  75 %   max   (z < 1 for {{d > d_75}})"
+    );
+    for pm in [ProfileModel::Qd, ProfileModel::Mc] {
+        let model = model_for(pm, Some(1.0), &data_dir()).unwrap();
+        let ctx = LocalContext::new(model.as_ref(), &db).unwrap();
+        for (b, band) in tintlab_model::BANDS.iter().enumerate() {
+            let mut ratio: Vec<f64> = db
+                .samples
+                .iter()
+                .zip(&ctx.sample_fits)
+                .map(|(s, f)| f[band].residual / noise_residual(&s.measurement.bands[band]))
+                .collect();
+            ratio.sort_by(|a, b| a.total_cmp(b));
+            let low_z = ctx.confidences[b].iter().filter(|z| **z < 1.0).count();
+            println!(
+                "{:<5} {band:<6} {:3}  {:.2}  {:.2}  {:.2}  {:.2}  {:.2}   z < 1: {low_z}",
+                pm.as_str(),
+                ratio.len(),
+                ratio[0],
+                percentile(&ratio, 0.25),
+                percentile(&ratio, 0.5),
+                percentile(&ratio, 0.75),
+                ratio[ratio.len() - 1],
+            );
+        }
     }
 }
 

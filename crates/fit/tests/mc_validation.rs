@@ -30,7 +30,9 @@
 //! - `VALIDATION_TRUE_SET=1` recipes with the ground-truth pigments, `VALIDATION_TRUE_PIGMENTS=
 //!   white,base` with those pigments of the fitted set replaced by the truth;
 //! - `TINTLAB_LOCAL_KREG=K` the local method's k_reg, `TINTLAB_LOCAL_FIXED=base,white` those
-//!   coefficients kept at the global set's in its weighted fits (see `tintlab_fit::local`);
+//!   coefficients kept at the global set's in its weighted fits, `TINTLAB_LOCAL_WEIGHTS=paper|
+//!   similarity` its weights for both models (default: similarity with mc, paper with qd; see
+//!   `tintlab_fit::local::LocalWeights`);
 //! - `TINTLAB_REFLECTANCE_TERM=absolute|relative` and `TINTLAB_REFLECTANCE_WEIGHT=W0` the
 //!   reflectance term of every fit (see `tintlab_fit::distance`), `TINTLAB_RECIPE_REFLECTANCE_WEIGHT
 //!   =W0` the recipes' w0 alone.

@@ -411,6 +411,50 @@ fn local_method_can_keep_base_and_white_at_the_global_set() {
 }
 
 #[test]
+fn local_weights_default_by_profile_model_and_both_recover_the_target() {
+    use tintlab_fit::local::LocalWeights;
+    // z of eq. 10 sees diffusion's model error with qd, only noise with mc (LocalWeights docs).
+    assert_eq!(
+        LocalWeights::for_model(ProfileModel::Qd),
+        LocalWeights::Paper
+    );
+    assert_eq!(
+        LocalWeights::for_model(ProfileModel::Mc),
+        LocalWeights::Similarity
+    );
+    let (set, ctx, _, m) = local_case();
+    let run = |w: LocalWeights| {
+        local_recipe(
+            model(),
+            &set,
+            &ctx,
+            &m,
+            &LocalOptions {
+                weights: Some(w),
+                ..LocalOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let (paper, similarity) = (run(LocalWeights::Paper), run(LocalWeights::Similarity));
+    for (r, name) in [
+        (&paper, "paper weights"),
+        (&similarity, "similarity weights"),
+    ] {
+        assert!(r.distance < 1e-4, "{name}: {}", r.distance);
+        assert!(r.model.contains(name), "{}", r.model);
+    }
+    // The qd model's own default is the paper's.
+    let default = local_recipe(model(), &set, &ctx, &m, &LocalOptions::default()).unwrap();
+    assert!(default.model.contains("paper weights"), "{}", default.model);
+    let e = "z".parse::<LocalWeights>().unwrap_err().to_string();
+    assert!(
+        e.contains("unknown local weights 'z'") && e.contains("similarity"),
+        "{e}"
+    );
+}
+
+#[test]
 fn bad_inputs_give_clear_errors() {
     let set = truth();
     let f = fr(&[("white", 0.002)]);
