@@ -109,44 +109,33 @@ fn database_pigment_fit_and_recipe() {
     ])
     .contains("--database"));
     // The local method's weights: a known name or a clear error; and only with --method local.
-    let local = |w: &str| {
-        err(&[
+    let (target, set, db) = (p("target.json"), p("set.json"), p("db.json"));
+    let local = |w: &'static str| -> Vec<&str> {
+        vec![
             "recipe",
-            &p("target.json"),
+            &target,
             "--pigments",
-            &p("set.json"),
+            &set,
             "--method",
             "local",
             "--database",
-            &p("db.json"),
+            &db,
             "--local-weights",
             w,
-        ])
+        ]
     };
-    assert!(local("z").contains("unknown local weights 'z'"));
+    assert!(err(&local("z")).contains("unknown local weights 'z'"));
     assert!(err(&[
         "recipe",
-        &p("target.json"),
+        &target,
         "--pigments",
-        &p("set.json"),
+        &set,
         "--local-weights",
         "paper"
     ])
     .contains("add --method local"));
-    let out: serde_json::Value = serde_json::from_str(&ok(&[
-        "recipe",
-        &p("target.json"),
-        "--pigments",
-        &p("set.json"),
-        "--method",
-        "local",
-        "--database",
-        &p("db.json"),
-        "--local-weights",
-        "similarity",
-        "--json",
-    ]))
-    .unwrap();
+    let out: serde_json::Value =
+        serde_json::from_str(&ok(&[local("similarity"), vec!["--json"]].concat())).unwrap();
     assert!(
         out["model"]
             .as_str()
