@@ -64,7 +64,8 @@ pub struct CorrectionOptions {
     /// whole dilution database counts as much as the replica wherever its composition is
     /// similar (a white dilution sample is ~0.9 similar to most light recipes by eq. 17), so
     /// a replica barely moves the fit; a small weight keeps the database only as the anchor of
-    /// what one replica cannot determine. 1 gives the paper's local method unchanged.
+    /// what one replica cannot determine. 1 gives the local method unchanged (`crate::local`,
+    /// with its weights).
     pub database_weight: f64,
 }
 

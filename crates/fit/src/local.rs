@@ -8,8 +8,9 @@
 //!
 //! The weights are scaled so that the largest is one before k_reg is added ("around 1e-4
 //! relative to a unit maximum"). With the Monte Carlo profile model the z of eq. 16 is left out
-//! (w_m = D_mixture): its residuals are the samples' noise, not model error ([`LocalWeights`]). Each round starts the weighted fit from the previous round's
-//! coefficients (the first from the global set) and the recipe from the previous recipe.
+//! (w_m = D_mixture): its residuals are the samples' noise, not model error ([`LocalWeights`]).
+//! Each round starts the weighted fit from the previous round's coefficients (the first from
+//! the global set) and the recipe from the previous recipe.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -56,13 +57,13 @@ pub enum LocalWeights {
 impl LocalWeights {
     /// The default for a profile model. z of eq. 10 is a confidence in the *model's* fit of a
     /// sample: it down-weights the quarter of the database with the largest residuals. With
-    /// `qd` those residuals carry diffusion's model error (the validation database's median
-    /// residual is 1.09-1.18 times what the samples' own noise gives, band by band), so z
-    /// keeps the local fits on samples the model can explain. With `mc` they are the samples'
-    /// noise (median 0.99-1.05 times it: `budget_residuals_against_noise` in
-    /// `tests/error_budget.rs`), z only re-weights noise, and the local method came out worse
-    /// than the global one; with D alone it was better on every seed (README, "Fitting and
-    /// recipes").
+    /// `qd` those residuals carry diffusion's model error (on the validation databases of seeds
+    /// 1 and 2 the median residual is 1.06-1.23 times what the samples' own noise gives, band by
+    /// band), so z keeps the local fits on samples the model can explain. With `mc` they are the
+    /// samples' noise (median 0.98-1.05 times it: `budget_residuals_against_noise` in
+    /// `tests/error_budget.rs`), z only re-weights noise, and the local method lost to the global
+    /// one on the dark or thin targets in two of five validation runs; with D alone it beat the
+    /// global method in all five (README, "Fitting and recipes").
     pub fn for_model(model: ProfileModel) -> LocalWeights {
         match model {
             ProfileModel::Qd => LocalWeights::Paper,
@@ -171,7 +172,7 @@ impl<'a> LocalContext<'a> {
     }
 
     pub fn with_fits(db: &'a Database, sample_fits: Vec<BTreeMap<Band, BandFit>>) -> Self {
-        let z = BANDS
+        let confidences = BANDS
             .iter()
             .map(|b| {
                 confidences(
@@ -185,7 +186,7 @@ impl<'a> LocalContext<'a> {
         LocalContext {
             db,
             sample_fits,
-            confidences: z,
+            confidences,
         }
     }
 }
