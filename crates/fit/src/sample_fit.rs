@@ -403,30 +403,20 @@ pub fn confidences(residuals: &[f64]) -> Vec<f64> {
 /// The profile term E of eq. 9 that a band's own profile noise alone would give at the true
 /// parameters, from its standard errors over the fit range: sum_i w_i (c_i / 3)^2 (se_i / R_i)^2,
 /// w_i the trapezoid weights and c_i the mean-normalised cube root (first order in the noise; the
-/// mean's own noise is left out). 0 when the profile records no standard errors.
+/// mean's own noise is left out). 0 when the profile records no standard errors or its fit
+/// range is not one eq. 9 can use (fewer than 3 points, a non-positive value).
 pub fn profile_noise(band: &BandMeasurement) -> f64 {
-    let Some(se) = band.profile.std_error.as_ref() else {
+    let (r0, r1) = (band.fit_range.r0_mm, band.fit_range.r1_mm);
+    let Some(se) = band.profile.std_errors_in(r0, r1) else {
         return 0.0;
     };
-    let (r0, r1) = (band.fit_range.r0_mm, band.fit_range.r1_mm);
-    let pts: Vec<(f64, f64, f64)> = band
-        .profile
-        .r_mm
-        .iter()
-        .zip(&band.profile.value)
-        .zip(se)
-        .filter(|((r, _), _)| **r >= r0 - 1e-12 && **r <= r1 + 1e-12)
-        .map(|((r, v), s)| (*r, *v, *s))
-        .collect();
-    if pts.len() < 2 || pts.iter().any(|p| !(p.1 > 0.0)) {
+    let (r, value) = band.profile.points_in(r0, r1);
+    // The convention only concerns the reflectance, which this does not use.
+    let Ok(t) = BandTarget::new(r, value.clone(), 0.0, ReflectanceConvention::Device45_0) else {
         return 0.0;
-    }
-    let r: Vec<f64> = pts.iter().map(|p| p.0).collect();
-    let w = crate::distance::trapezoid_weights(&r);
-    let mu: f64 = pts.iter().zip(&w).map(|(p, w)| p.1 * w).sum();
-    pts.iter()
-        .zip(&w)
-        .map(|(p, w)| w * ((p.1 / mu).cbrt() / 3.0 * p.2 / p.1).powi(2))
+    };
+    (0..value.len())
+        .map(|i| t.weights[i] * (t.cube_roots[i] / 3.0 * se[i] / value[i]).powi(2))
         .sum()
 }
 

@@ -58,6 +58,11 @@ pub struct Profile {
     pub std_error: Option<Vec<f64>>,
 }
 
+/// r0 <= r <= r1, with a tolerance for radii written out in decimal.
+fn in_range(r: f64, r0_mm: f64, r1_mm: f64) -> bool {
+    r >= r0_mm - 1e-12 && r <= r1_mm + 1e-12
+}
+
 impl Profile {
     pub fn len(&self) -> usize {
         self.r_mm.len()
@@ -71,9 +76,23 @@ impl Profile {
         self.r_mm
             .iter()
             .zip(&self.value)
-            .filter(|(r, _)| **r >= r0_mm - 1e-12 && **r <= r1_mm + 1e-12)
+            .filter(|(r, _)| in_range(**r, r0_mm, r1_mm))
             .map(|(r, v)| (*r, *v))
             .unzip()
+    }
+
+    /// The standard errors of the points [`Profile::points_in`] returns; `None` when the
+    /// profile has none.
+    pub fn std_errors_in(&self, r0_mm: f64, r1_mm: f64) -> Option<Vec<f64>> {
+        let se = self.std_error.as_ref()?;
+        Some(
+            self.r_mm
+                .iter()
+                .zip(se)
+                .filter(|(r, _)| in_range(**r, r0_mm, r1_mm))
+                .map(|(_, s)| *s)
+                .collect(),
+        )
     }
 
     /// Minimum number of points a profile must have (a line fit needs a few to mean anything).
