@@ -1,4 +1,4 @@
-//! The terminal app's render path (issue 11: a frame under 10 ms) and its start-up work
+//! The terminal app's render path (target: a frame under 10 ms) and its start-up work
 //! (open the demo lab and load the snapshot the first frame draws; target under 300 ms).
 
 use std::path::PathBuf;

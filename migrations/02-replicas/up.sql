@@ -1,4 +1,4 @@
--- tintlab lab inventory, schema version 2: replicas (issue 13).
+-- tintlab lab inventory, schema version 2: replicas.
 --
 -- A replica is a cured sample made to reproduce a stored target. Its row links the sample to the
 -- target, the recipe it was made to (kept whole, as proposed: a later edit of the recipes row

@@ -1,4 +1,4 @@
--- tintlab lab inventory, schema version 3: the bench's decisions (issue 8).
+-- tintlab lab inventory, schema version 3: the bench's decisions.
 --
 -- When a step's ratios cannot be restored after an off-target addition, the bench proposes a
 -- re-optimised recipe with the poured amounts fixed and the technician accepts or declines it.

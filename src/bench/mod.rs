@@ -1,4 +1,4 @@
-//! The bench runner (issue 8): reads the balance, feeds the pure state machine of
+//! The bench runner: reads the balance, feeds the pure state machine of
 //! `tintlab-bench`, and writes every confirmed weighing to the lab database in one transaction
 //! before the next addition shows. On start it finds the plan in the database (or stores it) and
 //! resumes at the step where the recorded weighings leave off. When a step's ratios cannot be

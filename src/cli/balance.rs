@@ -141,7 +141,7 @@ pub struct SimulateArgs {
     /// The protocol the simulated balance speaks.
     #[arg(long, value_enum)]
     pub protocol: SimProtocol,
-    /// A script of pours and faults to play (format: README, "Balance").
+    /// A script of pours and faults to play (format: docs/guide.md, "The balance simulator").
     #[arg(long, value_name = "FILE")]
     pub script: Option<PathBuf>,
     /// Where to create the stable name of the port (default: a new name in the temp directory).

@@ -1,5 +1,5 @@
 //! `tintlab bench`: the bench command group. `run` leads the technician through a plan at the
-//! balance (issue 8), `status` prints how far a plan got; the fitting helper's `validate`
+//! balance, `status` prints how far a plan got; the fitting helper's `validate`
 //! (src/cli/validate.rs) joins the same group.
 
 use std::io::IsTerminal;

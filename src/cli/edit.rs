@@ -1,5 +1,5 @@
 //! `tintlab edit variations`: the appearance editor's colour and translucency variations of a
-//! recipe (paper section 8, issue 10), inside the pigments' gamut; `tintlab edit preview`: its
+//! recipe (paper section 8), inside the pigments' gamut; `tintlab edit preview`: its
 //! shadow-edge picture (section 8.3, Figures 7 and 9) as a PNG with a physical scale.
 //! The pigments come from a set file (`--pigments`) or from the lab (`--db`, the newest stored
 //! set unless `--pigment-set` names one).

@@ -1,4 +1,4 @@
-//! `tintlab mc`: one Monte Carlo slab simulation (issue 2), printed as a summary or JSON.
+//! `tintlab mc`: one Monte Carlo slab simulation, printed as a summary or JSON.
 
 use anyhow::{bail, Context as _, Result};
 use clap::{Args, ValueEnum};

@@ -55,7 +55,7 @@ pub fn run(args: &PigmentsArgs, _ctx: &Context) -> Result<()> {
     }
 }
 
-/// `--profile-model`: which profile shape the forward model uses (issue 12).
+/// `--profile-model`: which profile shape the forward model uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ProfileModelArg {
     /// Quantized diffusion (paper eq. 1), the paper's model.
@@ -259,7 +259,7 @@ pub struct SimulateDatabaseArgs {
     /// Repeat every colour dilution set at these further white mass fractions (comma list, e.g.
     /// 0.003 = 0.3 %), besides the paper's 0.05 %: not the paper's design, but one extra level
     /// near the white load of the targets more than halves the validation's reflectance error
-    /// (README, "Reflectance term").
+    /// (docs/validation.md).
     #[arg(long, value_name = "FRACTION", value_delimiter = ',')]
     pub extra_white: Vec<f64>,
     /// The forward model of the concentration rule (and of --model-only).

@@ -1,4 +1,4 @@
-//! `tintlab plan`: a merged dilution plan for a batch of recipes (issue 6). Reads the recipe
+//! `tintlab plan`: a merged dilution plan for a batch of recipes. Reads the recipe
 //! files, the shelf stock (a JSON file, or the open dilutions of the lab database), optional
 //! rules and pigment set, runs the planner and prints the plan or writes it as JSON.
 

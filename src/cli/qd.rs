@@ -1,4 +1,4 @@
-//! `tintlab qd`: the quantized-diffusion profile and total of one material (issue 2), printed as
+//! `tintlab qd`: the quantized-diffusion profile and total of one material, printed as
 //! a table or JSON.
 
 use anyhow::{bail, Context as _, Result};

@@ -46,7 +46,7 @@ pub struct RecipeArgs {
     #[arg(long, value_name = "DB.json")]
     pub database: Option<PathBuf>,
     /// The local method's weights: `paper` (z D of eq. 16) or `similarity` (D alone). Default:
-    /// `similarity` with the `mc` profile model, `paper` with `qd` (README, "Fitting and recipes").
+    /// `similarity` with the `mc` profile model, `paper` with `qd` (docs/guide.md, "Recipes").
     #[arg(long, value_name = "paper|similarity", value_parser = parse_local_weights)]
     pub local_weights: Option<LocalWeights>,
     #[command(flatten)]

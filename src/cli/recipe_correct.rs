@@ -1,4 +1,4 @@
-//! `tintlab recipe ... --db LAB` and `tintlab recipe correct TARGET --replica SAMPLE` (issue 13):
+//! `tintlab recipe ... --db LAB` and `tintlab recipe correct TARGET --replica SAMPLE`:
 //! the lab database as the source of pigment sets, targets and the fitting database, and the
 //! correction of the next recipe by a measured replica (local method, paper section 7,
 //! eqs. 15-17; see `tintlab_fit::correct`).

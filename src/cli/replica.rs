@@ -1,4 +1,4 @@
-//! `tintlab replica add` and `tintlab replica list` (issue 13 follow-up): record a cured sample
+//! `tintlab replica add` and `tintlab replica list`: record a cured sample
 //! as a replica of a stored target, so that `tintlab recipe correct TARGET --replica SAMPLE` can
 //! compare it with the target once it is measured, and list the lab's replicas.
 //!

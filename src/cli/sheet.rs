@@ -1,4 +1,4 @@
-//! `tintlab sheet`: printed mixing protocols, completed records and container labels (issue 9)
+//! `tintlab sheet`: printed mixing protocols, completed records and container labels
 //! from a plan JSON (`tintlab plan --out`). Lot numbers come from the lab database when the
 //! global `--db LAB` is given; the parts' predicted appearance from `--pigments SET.json` or the
 //! lab's stored pigment set. The TUI's Plan screen prints through the same functions.

@@ -1,4 +1,4 @@
-//! `tintlab table build|check|lookup|invert`: the Monte Carlo reflectance tables (issue 2).
+//! `tintlab table build|check|lookup|invert`: the Monte Carlo reflectance tables.
 
 use std::path::{Path, PathBuf};
 
@@ -61,7 +61,7 @@ pub struct BuildArgs {
     /// Target standard error of each entry relative to its value.
     #[arg(long = "target-se", default_value_t = BuildSpec::default().target_relative_se)]
     pub target_se: f64,
-    /// Photons every normal-beam cell runs at least, for its radial profile (issue 12).
+    /// Photons every normal-beam cell runs at least, for its radial profile.
     #[arg(long = "profile-min-photons", default_value_t = BuildSpec::default().profile_min_photons)]
     pub profile_min_photons: u64,
     /// Build the reflectance totals only, without the radial profiles.

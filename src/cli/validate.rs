@@ -1,7 +1,7 @@
-//! `tintlab bench validate`: the validation benchmark of the paper's section 10.1 (issue 4):
+//! `tintlab bench validate`: the validation benchmark of the paper's section 10.1:
 //! synthetic targets simulated by Monte Carlo, matched by the recipe optimiser (global and
 //! local), each recipe's own Monte Carlo compared with its target; `--both-models` compares the
-//! QD and Monte Carlo profile models (issue 12) on the same targets.
+//! QD and Monte Carlo profile models on the same targets.
 
 use std::path::PathBuf;
 
@@ -67,7 +67,7 @@ pub struct ValidateArgs {
     /// Global method only.
     #[arg(long)]
     pub no_local: bool,
-    /// Add issue 12's 7 dark and optically thin targets to the 16 (or the first N) of issue 4.
+    /// Add the 7 dark and optically thin targets to the standard 16 (or its first N).
     #[arg(long)]
     pub dark_thin: bool,
     /// Run both profile models (qd and mc) on the same targets, side by side.

@@ -1,4 +1,4 @@
-//! The demo lab's synthetic dilution database (paper section 6.1, issue 4 item 3): the white
+//! The demo lab's synthetic dilution database (paper section 6.1): the white
 //! set and one set per colour pigment with 0.05 % white, "measured" by Monte Carlo with device
 //! noise, as `tintlab simulate database --pigments data/pigments/papas2013-table1.json --seed 1`
 //! makes it (the forward model that chose the concentrations is named in the file's notes).

@@ -1,4 +1,4 @@
-//! The Editor screen's state and work (issues 10 and 11; paper section 8): pick a recipe of the
+//! The Editor screen's state and work (paper section 8): pick a recipe of the
 //! lab, see its colour and translucency, its twelve variations (colour steps along +-L, +-a,
 //! +-b; translucency steps T, S, R at constant colour) with their CIEDE2000 distance and gamut
 //! status, the shadow-edge preview of the recipe beside that of the chosen variation, apply a

@@ -1,4 +1,4 @@
-//! A target's history (issue 13): every replica made for it, in order, with its distance to the
+//! A target's history: every replica made for it, in order, with its distance to the
 //! target (eq. 7 summed over bands, measured vs measured; `tintlab_fit::correct`) and the recipe
 //! it was made to, loaded with the lab snapshot so the Targets screen can show convergence.
 

@@ -1,4 +1,4 @@
-//! The terminal app (issue 11): one keyboard-driven TUI over the lab.
+//! The terminal app: one keyboard-driven TUI over the lab.
 //!
 //! - [`action`]: the serialisable [`Action`] everything goes through;
 //! - [`keymap`]: default keys and the TOML override;

@@ -1,4 +1,4 @@
-//! The Plan screen's batch building and printing (issue 11, screen 7): pick recipes from the lab
+//! The Plan screen's batch building and printing (screen 7): pick recipes from the lab
 //! and their part masses, plan the batch with the dilution planner on a worker thread, look at
 //! the merged tree and steps, save the plan to the lab (the bench then weighs it), and print the
 //! mixing protocol and the container labels as PDF into `sheets/` beside the lab database.

@@ -53,7 +53,7 @@ pub struct LabSnapshot {
     pub pigment_sets: Vec<PigmentSet>,
     /// Measurements stored on samples (the dilution database and replicas).
     pub sample_measurements: Vec<super::measurements::SampleMeasurement>,
-    /// Every target's replicas with their distance to it (issue 13), by target name.
+    /// Every target's replicas with their distance to it, by target name.
     pub target_history: BTreeMap<String, Vec<super::history::HistoryRow>>,
 }
 

@@ -1,4 +1,4 @@
-//! From one balance reading to the state machine's updated view (issue 8 target: < 5 ms).
+//! From one balance reading to the state machine's updated view (target: < 5 ms).
 
 #[path = "../tests/common/mod.rs"]
 mod common;

@@ -1,4 +1,4 @@
-//! tintlab's bench workflow (issue 8): the pure state machine that leads a technician through a
+//! tintlab's bench workflow: the pure state machine that leads a technician through a
 //! dilution [`Plan`](tintlab_dilution::Plan) one addition at a time.
 //!
 //! For every addition it says which container to place, when to tare, what to add and how much,

@@ -1,4 +1,4 @@
-//! Re-optimising a final mix whose ratios cannot be restored (issue 8, item 2): the recipe
+//! Re-optimising a final mix whose ratios cannot be restored: the recipe
 //! optimiser of the fitting crate runs with what is already in the container fixed
 //! ([`tintlab_fit::fixed`]), and the technician sees the new remaining amounts with the predicted
 //! colour change before choosing.

@@ -1,5 +1,5 @@
 //! Bands -> Lab throughput: the editor evaluates P_Lab for every finite-difference and variation
-//! step of a recipe (issue 10 asks all variations within 50 ms).
+//! step of a recipe (the editor's target: all variations within 50 ms).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;

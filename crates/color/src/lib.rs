@@ -1,7 +1,7 @@
 //! tintlab's colour pipeline (paper section 8.1): five per-band reflectances -> a reflectance
 //! spectrum (eigen-spectra basis) -> CIE XYZ -> CIELab and sRGB, plus the CIEDE2000 difference.
 //!
-//! The editor (issue 10) plugs the optical forward model in at one point: whatever produces the
+//! The editor plugs the optical forward model in at one point: whatever produces the
 //! five band reflectances (in [`tintlab_model::BANDS`] order) hands them to
 //! [`ColorPipeline::lab_from_bands`] or [`ColorPipeline::color_from_bands`].
 //!

@@ -1,4 +1,4 @@
-//! Planning speed: a batch of 100 recipes with 6 pigments each (issue 6 target: under 100 ms).
+//! Planning speed: a batch of 100 recipes with 6 pigments each (target: under 100 ms).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use tintlab_dilution::{plan, PlanRequest, PAPER_PIGMENTS};

@@ -1,4 +1,4 @@
-//! tintlab's dilution planner (paper section 9, "Hierarchical Dilution"; issue 6).
+//! tintlab's dilution planner (paper section 9, "Hierarchical Dilution").
 //!
 //! Pigment amounts in a recipe are far below what a balance weighs (0.00012 % of a 300 g part is
 //! 0.36 mg), so each pigment reaches its concentration through a ladder of dilutions of a 5 %

@@ -1,6 +1,6 @@
 //! The shadow-edge preview of a recipe: the per-band edge responses from the forward model's
 //! profiles, then the rows of the picture (the TUI's 64 rows and the CLI's 480). Target: with
-//! the variations (issue 10: all of them under 50 ms, "so the editor feels instant"), the
+//! the variations (target: all of them under 50 ms, so the editor feels instant), the
 //! current recipe and its 12 variations previewed well under that.
 
 use criterion::{criterion_group, criterion_main, Criterion};

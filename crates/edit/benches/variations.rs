@@ -1,4 +1,4 @@
-//! All variations of one recipe (issue 10 target: under 50 ms so the editor feels instant).
+//! All variations of one recipe (target: under 50 ms so the editor feels instant).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use tintlab_color::{ColorPipeline, Illuminant, Observer};

@@ -1,4 +1,4 @@
-//! tintlab's appearance editor (paper section 8, issue 10): the colour of a recipe at a part's
+//! tintlab's appearance editor (paper section 8): the colour of a recipe at a part's
 //! thickness ([`appearance`]), colour variations along the CIELab axes (8.2, [`color_steps`]) and
 //! translucency variations that keep the colour (8.3, [`translucency`]), each marked unreachable
 //! when it leaves the pigments' gamut ([`gamut`]); and the shadow-edge preview of a recipe

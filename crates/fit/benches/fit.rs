@@ -1,6 +1,6 @@
-//! Speed of the fitting stages (issue 4 targets on this 2-core machine): one single-sample fit,
+//! Speed of the fitting stages (targets on a 2-core machine): one single-sample fit,
 //! the global pigment fit of the whole synthetic database (<= 30 s), a global recipe (<= 1 s) and
-//! a local recipe (<= 10 s), for both profile models of issue 12 through the device's 1 mm fibre,
+//! a local recipe (<= 10 s), for both profile models (`qd`, `mc`) through the device's 1 mm fibre,
 //! one band prediction of each model (pencil beam and fibre), and loading each model. The database is the
 //! model-consistent dilution design (the fitting work is the same as for a Monte Carlo one: same
 //! samples, radii and model evaluations).
@@ -70,7 +70,7 @@ fn bench(c: &mut Criterion) {
     g.finish();
 
     // Loading the shipped tables for a model: for `mc` this includes preparing the profile
-    // table (log-profiles of every cell, smoothed, point-converted; issue 12).
+    // table (log-profiles of every cell, smoothed, point-converted).
     let mut g = c.benchmark_group("model_for");
     g.sample_size(10);
     for pm in [ProfileModel::Qd, ProfileModel::Mc] {

@@ -1,4 +1,4 @@
-//! Closing the loop (issue 13): a measured replica corrects the next recipe.
+//! Closing the loop: a measured replica corrects the next recipe.
 //!
 //! A replica is a part made to a recipe for a target, with its *as-made* composition (from the
 //! weighings) and its measurement. Three comparisons, all with the distance of eq. 7 / 9 summed

@@ -28,17 +28,18 @@ use crate::synth::{measure_by_mc, measure_by_model, slabs_of, MeasureSpec};
 ///
 /// Why this many: the database stands in for measured samples whose device noise is modelled
 /// separately (0.1 % on rho, [`MeasureSpec::reflectance_noise_rel`]); the paper's synthetic
-/// database was path-traced to convergence. At session 1's 50 000 photons the Monte Carlo's
-/// own noise on a sample's rho was several times the device's (about 0.3-0.4 %, scaled from the
-/// 0.03-0.05 % SE at 4M photons of `tests/error_budget.rs`), and the pigment fit could not
-/// weigh the reflectances as much as they deserve: the validation's mc global recipes (issue 4's
-/// 16 targets, extra white level, seed 1) went from 0.122 % (50 000, 0.5) over 0.104 % (50 000,
-/// pigment w0 2) and 0.113 % (1M, 0.5) to 0.092 % (1M, w0 2). About 10 minutes of Monte Carlo
-/// for the 56-sample database on 2 cores instead of one.
+/// database was path-traced to convergence. At 50 000 photons the Monte Carlo's own noise on a
+/// sample's rho is several times the device's (about 0.3-0.4 %, scaled from the 0.03-0.05 % SE
+/// at 4M photons of `tests/error_budget.rs`), and the pigment fit cannot weigh the reflectances
+/// as much as they deserve ([`crate::distance::RELATIVE_REFLECTANCE_WEIGHT`]); at 1M the
+/// database's noise is below the device's, and the validation benchmark's recipes are
+/// measurably better (docs/validation.md). About 10 minutes of Monte Carlo for the 56-sample
+/// database on 2 cores. Pinned by the full validation benchmark
+/// (`cargo test -p tintlab-fit --release --test mc_validation -- --ignored`).
 pub const DATABASE_REFLECTANCE_PHOTONS: u64 = 1_000_000;
 
 /// Photon packets per band of a simulated database sample's profile (the figures of
-/// [`DATABASE_REFLECTANCE_PHOTONS`] were measured with these; session 1 had 50 000).
+/// [`DATABASE_REFLECTANCE_PHOTONS`] were measured with these).
 pub const DATABASE_PROFILE_PHOTONS: u64 = 200_000;
 
 #[derive(Debug, Clone, PartialEq, Serialize)]

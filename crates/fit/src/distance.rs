@@ -53,28 +53,24 @@ pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
 /// (1/3 % on the cube roots) and 0.1 % on rho, noise alone gives w0 ~ 11 / N, 0.1-0.5 for our
 /// fit ranges; the profile model's own (correlated) error makes E count less, so more.
 ///
-/// Why 2 (session 7; 0.5 before): the pigment fit's remaining error was the profiles' model
-/// error in the database samples (replacing the database's profiles by the model's at the truth
-/// took the validation from 0.103 % to 0.061 %, the true set's 0.058 %), and weighing the
-/// reflectances more counters it once they are quiet enough to be trusted. mc global on issue
-/// 4's 16 targets, extra white level, seed 1, the database's reflectance at 1M photons
-/// ([`crate::dilution_db::DATABASE_REFLECTANCE_PHOTONS`]): pigment-fit w0 0.5 0.113 %, 2
-/// 0.092 %; without device noise on the targets 1 0.085 %, 2 0.077 %, 4 0.075 %. With session
-/// 6's 50 000-photon database w0 2 gave 0.104 % and 1 had been no better than 0.5 (README,
-/// "Reflectance term"). Single-sample fits moved little (the demo's S-yellow-2.31705 %: albedo
-/// 0.99941 -> 0.99945, sigma_a 0.000919 -> 0.000870 1/mm) and `tests/mc_sample_fit.rs`'s
-/// recovery grid still passes.
+/// Why 2: what is left of the pigment fit's error is the profiles' model error in the database
+/// samples, and weighing the reflectances more counters it once they are quiet enough to be
+/// trusted (the database's reflectances at
+/// [`crate::dilution_db::DATABASE_REFLECTANCE_PHOTONS`]). A scan of w0 on the validation
+/// benchmark chose it: larger values gain little and smaller ones let the profiles' model error
+/// through (docs/validation.md). Pinned by the full validation benchmark's accuracy assertions
+/// (`cargo test -p tintlab-fit --release --test mc_validation -- --ignored`) and by the
+/// single-sample recovery grid of `tests/mc_sample_fit.rs`, which holds at this weight.
 pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 2.0;
 
-/// The recipe's own w0 of the relative term (eq. 14, also inside local refinement). Session 6
-/// raised it to 2 while the sample and pigment fits kept 0.5; session 7 raised theirs to the same
-/// 2 ([`RELATIVE_REFLECTANCE_WEIGHT`]), and this stays a constant of its own so that the knob
+/// The recipe's own w0 of the relative term (eq. 14, also inside local refinement). Equal to the
+/// fits' [`RELATIVE_REFLECTANCE_WEIGHT`] today, and a constant of its own so that the knob
 /// `TINTLAB_RECIPE_REFLECTANCE_WEIGHT` can still move the recipes alone.
 ///
 /// Why larger than 0.5: a recipe is judged by its reflectance, and the target's profile carries
-/// measurement noise the recipe would otherwise trade reflectance for. Session 6 (fitted sets,
-/// 50 000-photon extra-white database, pigment fits at 0.5): w0 2 gave 0.122 % / 0.112 % (seeds
-/// 1 / 2) against 0.137 % / 0.135 % at 0.5, flat from 2 to 5.
+/// measurement noise the recipe would otherwise trade reflectance for. On the validation
+/// benchmark the recipes' error is flat from w0 2 to 5 and clearly worse at 0.5; pinned, like
+/// the fits' weight, by the full benchmark's assertions.
 pub const RECIPE_RELATIVE_REFLECTANCE_WEIGHT: f64 = 2.0;
 
 /// Below this the measured reflectance is treated as this for the relative term's weight (a

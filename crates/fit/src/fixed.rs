@@ -1,4 +1,4 @@
-//! Recipe optimisation with some amounts already poured (issue 8's re-optimisation at the bench).
+//! Recipe optimisation with some amounts already poured (the bench's re-optimisation).
 //!
 //! A container already holds `W` g of part A with `a_p` g of each pigment p; the additions still
 //! to come are sources j with pigment mass fractions `c_jp` (dilutions, master batches), base
@@ -113,8 +113,8 @@ pub struct FixedResult {
 /// reflectance in `convention`, per band of the set. Used when the part's measured target is not
 /// at hand: re-optimising towards the planned recipe's own appearance.
 ///
-/// The reflectance term keeps w0 [`PREDICTED_TARGET_REFLECTANCE_WEIGHT`] (session 6's default of
-/// every fit), not the session 7 default of 2.
+/// The reflectance term keeps w0 [`PREDICTED_TARGET_REFLECTANCE_WEIGHT`], not the fits'
+/// default [`crate::distance::RELATIVE_REFLECTANCE_WEIGHT`].
 pub fn predicted_targets(
     model: &dyn ForwardModel,
     set: &PigmentSet,

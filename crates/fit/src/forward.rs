@@ -4,8 +4,8 @@
 //!
 //! [`QdWithTable`] is the paper's model: the profile *shape* from quantized diffusion (eq. 1) and
 //! the reflectance *magnitude* from a Monte Carlo table (eq. 2), reached through the
-//! [`ReflectanceLookup`] trait. Issue 12 adds a Monte Carlo profile model as a second
-//! [`ForwardModel`]; nothing else has to change.
+//! [`ReflectanceLookup`] trait. The Monte Carlo profile model ([`crate::mc_profile`]) is a
+//! second [`ForwardModel`]; nothing else has to change.
 
 use tintlab_measure::ReflectanceConvention;
 use tintlab_optics::{QdOptions, QdParams, QuantizedDiffusion};
@@ -86,7 +86,7 @@ pub struct BandPrediction {
     pub profile: Vec<f64>,
 }
 
-/// Which radial-profile shape a forward model uses (issue 12), recorded in every result as
+/// Which radial-profile shape a forward model uses, recorded in every result as
 /// `profile_model`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -273,7 +273,8 @@ impl<L: ReflectanceLookup> ForwardModel for QdWithTable<L> {
 /// Carlo table of the optics crate is available, and in tests that need a model-consistent
 /// world). `normal_diffuse_sce` is the QD total times the entry transmission F_t(0);
 /// `device_45_0`, defined inside-to-inside like the paper's rho, is the QD total itself.
-/// Diffusion overestimates reflectance at low albedo (optics.md), so this is *not* the paper's
+/// Diffusion overestimates reflectance at low albedo (docs/architecture.md, "Optical
+/// conventions"), so this is *not* the paper's
 /// model; results computed with it say so through [`ForwardModel::name`].
 #[derive(Debug, Clone, Default)]
 pub struct QdTotalReflectance {
@@ -410,7 +411,7 @@ pub fn default_model_with_fibre(
 }
 
 /// The profile model the commands use unless told otherwise: `Mc`, because the validation
-/// benchmark (issue 12, README fitting section) shows it better than `Qd` for recipes on every
+/// benchmark (docs/validation.md) shows it better than `Qd` for recipes on every
 /// target group, most of all on dark and thin ones, and its single-sample fit recovers every
 /// case of the grid test (`tests/mc_sample_fit.rs`). [`default_model`] falls back to `Qd` for
 /// tables without radial profiles.
@@ -418,7 +419,7 @@ pub const DEFAULT_PROFILE_MODEL: ProfileModel = ProfileModel::Mc;
 
 /// The forward model `profile_model` with the shipped tables of `data_dir`, seen through a fibre
 /// of `fibre_diameter_mm` (`None`: pencil beam). Both models take the reflectance from the Monte
-/// Carlo table; the Monte Carlo profile model needs the table's radial profiles (issue 12).
+/// Carlo table; the Monte Carlo profile model needs the table's radial profiles.
 pub fn model_for(
     profile_model: ProfileModel,
     fibre_diameter_mm: Option<f64>,

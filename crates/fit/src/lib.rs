@@ -2,7 +2,7 @@
 //!
 //! - [`distance`]: the appearance distance F of eq. 7 with the profile metric E of eq. 9;
 //! - [`forward`]: the forward model behind a trait ([`forward::QdWithTable`] is the paper's);
-//!   [`mc_profile`]: issue 12's Monte Carlo profile table model; [`source`]: the fibre source;
+//!   [`mc_profile`]: the Monte Carlo profile table model; [`source`]: the fibre source;
 //! - [`bounded_lm`]: Levenberg-Marquardt with real bounds (active set + projection);
 //! - [`sample_fit`]: one band of one material (section 6.2) and the confidences z of eq. 10;
 //! - [`mixture`]: the least-squares problems of eq. 13-15 (pigments) and eq. 14 (recipes);

@@ -63,7 +63,7 @@ impl LocalWeights {
     /// samples' noise (median 0.98-1.05 times it: `budget_residuals_against_noise` in
     /// `tests/error_budget.rs`), z only re-weights noise, and the local method lost to the global
     /// one on the dark or thin targets in two of five validation runs; with D alone it beat the
-    /// global method in all five (README, "Fitting and recipes").
+    /// global method in all five (docs/validation.md).
     pub fn for_model(model: ProfileModel) -> LocalWeights {
         match model {
             ProfileModel::Qd => LocalWeights::Paper,

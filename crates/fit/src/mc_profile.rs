@@ -1,4 +1,4 @@
-//! Issue 12's forward model: the profile *shape* from the Monte Carlo profile table of the
+//! The Monte Carlo profile model: the profile *shape* from the Monte Carlo profile table of the
 //! optics crate instead of quantized diffusion, the reflectance from the Monte Carlo reflectance
 //! table (paper eq. 2) as in the paper's model.
 //!

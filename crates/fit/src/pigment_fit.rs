@@ -64,7 +64,7 @@ pub struct PigmentFit {
     pub stages: Vec<StageReport>,
     pub seconds: f64,
     pub model: String,
-    /// The forward model's profile shape (`qd` or `mc`, issue 12).
+    /// The forward model's profile shape (`qd` or `mc`).
     pub profile_model: ProfileModel,
     /// How eq. 13 weighed each sample's reflectance against its profile (`relative` or
     /// `absolute`, see `distance`).

@@ -104,7 +104,7 @@ pub struct RecipeResult {
     pub max_total_fraction: f64,
     pub total_cap_active: bool,
     pub model: String,
-    /// The forward model's profile shape (`qd` or `mc`, issue 12).
+    /// The forward model's profile shape (`qd` or `mc`).
     pub profile_model: ProfileModel,
     /// How the optimiser weighed the reflectance against the profile (`relative` or `absolute`;
     /// `distance` is eq. 7's F either way).

@@ -1,4 +1,4 @@
-//! The device's profile source as the forward models see it (issue 12): a fibre of finite
+//! The device's profile source as the forward models see it: a fibre of finite
 //! diameter in contact with the sample, or (diameter `None`) the pencil beam at its centre.
 //!
 //! The profile a device records is the pencil-beam profile R_d (paper eq. 1) convolved with the
@@ -37,7 +37,7 @@ impl Clone for ProfileSource {
 }
 
 impl ProfileSource {
-    /// A pencil beam at the fibre's centre (the convention of session 1's models).
+    /// A pencil beam at the fibre's centre (an ideal source, without the fibre's disk).
     pub fn pencil() -> Self {
         ProfileSource::default()
     }

@@ -40,10 +40,10 @@ pub struct MeasureSpec {
     pub profile_noise_rel: f64,
     pub seed: u64,
     /// Convert the Monte Carlo's annulus means to point values at the annulus centres (what a
-    /// camera's pixels sample; see [`annulus_to_point`]). Session 1's captures did not.
+    /// camera's pixels sample; see [`annulus_to_point`]); `false` keeps the annulus means.
     pub point_values: bool,
     /// Diameter of the fibre that lights the profile capture, mm (the device's: 1 mm); `None`
-    /// for a pencil beam at the fibre's centre (session 1's synthetic captures).
+    /// for a pencil beam at the fibre's centre.
     pub fibre_diameter_mm: Option<f64>,
 }
 

@@ -1,4 +1,4 @@
-//! The validation benchmark (paper section 10.1, issue 4): synthetic targets, mixtures of the
+//! The validation benchmark (paper section 10.1): synthetic targets, mixtures of the
 //! six pigments of the ground truth (thin and thick, bright and dark), "measured" by Monte Carlo,
 //! matched by the recipe optimiser with a pigment set (fitted from a synthetic database), and the
 //! recipe's own Monte Carlo simulation (with the *true* pigments) compared with the target:
@@ -28,7 +28,8 @@ pub struct ValidationTarget {
     pub thickness_mm: f64,
     pub thin: bool,
     pub dark: bool,
-    /// Which set it belongs to: "standard" (issue 4's 16) or "dark-thin" (issue 12's).
+    /// Which set it belongs to: "standard" (the standard target set of 16) or "dark-thin" (the
+    /// dark and thin targets).
     pub group: String,
 }
 
@@ -43,7 +44,7 @@ fn target(name: &str, thickness_mm: f64, dark: bool, f: &[(&str, f64)]) -> Valid
     }
 }
 
-/// Issue 12's dark and optically thin targets: reduced albedo 0.6-0.85 in some bands and optical
+/// The dark and optically thin targets: reduced albedo 0.6-0.85 in some bands and optical
 /// thickness 2-5 in every band (with the ground truth of Table 1), where diffusion is worst (the
 /// paper's "silicone mixture 2"). Albedo / optical thickness per band (blue..red), Table 1:
 /// - dt-red-glaze     0.85/4.2 0.78/4.5 0.73/4.5 0.95/3.7 1.00/3.0
@@ -192,7 +193,7 @@ pub struct ValidationRow {
     pub target: String,
     pub group: String,
     pub method: String,
-    /// `qd` or `mc` (issue 12).
+    /// `qd` or `mc`.
     pub profile_model: crate::forward::ProfileModel,
     pub thin: bool,
     pub dark: bool,
@@ -558,7 +559,7 @@ pub fn side_by_side(rows: &[ValidationRow]) -> String {
     s + &summary_text(rows)
 }
 
-/// One fitted coefficient against the ground truth (issue 4's parameter recovery).
+/// One fitted coefficient against the ground truth (the benchmark's parameter recovery).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RecoveryRow {
     pub pigment: String,

@@ -1,7 +1,7 @@
 //! Import of a device capture folder (paper section 5): load or merge the HDR images, check
 //! them against the geometry, compute each band's reflectance by eq. 6 with the reference-patch
 //! LED-drift correction, extract the profile along the scanline, choose the fit range, and
-//! flag what looks wrong. The profile fibre's diameter (`geometry.fibre_diameter_mm`, issue 12)
+//! flag what looks wrong. The profile fibre's diameter (`geometry.fibre_diameter_mm`)
 //! goes into the provenance, so fits see the profile through the same disk.
 //!
 //! Coordinates: pixel (i, j) is column i, row j, and its centre is at (i, j) in the units of

@@ -1,7 +1,7 @@
 //! The capture manifest: the small file (`capture.toml` or `capture.json`) in a device capture
 //! folder that names, per band, the profile and reflectance images, the calibration capture,
-//! the device geometry and the calibration target's reflectance. README.md ("Measurements")
-//! documents it with an example; [`CaptureManifest::example_toml`] is that example and is
+//! the device geometry and the calibration target's reflectance. docs/guide.md ("Device
+//! captures") documents it and docs/architecture.md ("Capture manifest") lists its fields; [`CaptureManifest::example_toml`] is that example and is
 //! checked by a test. Image paths are relative to the manifest's folder.
 
 use std::collections::BTreeMap;
@@ -93,7 +93,7 @@ pub struct Geometry {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_r_mm: Option<f64>,
     /// Diameter of the profile fibre's core in contact with the sample, mm: the profile is the
-    /// pencil-beam profile convolved with this disk (issue 12). 0 = an ideal pencil beam
+    /// pencil-beam profile convolved with this disk. 0 = an ideal pencil beam
     /// (simulated captures only). Absent: see [`ValidManifest::fibre_diameter_mm`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fibre_diameter_mm: Option<f64>,
@@ -231,7 +231,7 @@ impl CaptureManifest {
                 MeasureError::file(
                     dir,
                     format!(
-                        "no capture manifest in this folder; add {} (see README.md, Measurements)",
+                        "no capture manifest in this folder; add {} (see docs/guide.md, Device captures)",
                         MANIFEST_NAMES.join(" or ")
                     ),
                 )
@@ -388,7 +388,7 @@ impl CaptureManifest {
         })
     }
 
-    /// The documented example manifest (README.md shows the same text).
+    /// The documented example manifest (`data/examples/capture.toml`, which the docs link to).
     pub fn example_toml() -> &'static str {
         include_str!("../../../data/examples/capture.toml")
     }

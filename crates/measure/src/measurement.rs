@@ -1,5 +1,5 @@
-//! The Measurement: what every importer produces and every fitter reads (architecture.md,
-//! "Measurement / target JSON"). Per band a reflectance in a stated convention, a radial profile
+//! The Measurement: what every importer produces and every fitter reads (docs/architecture.md,
+//! "Measurement JSON"). Per band a reflectance in a stated convention, a radial profile
 //! (r in mm, arbitrary-scale value), the fit range [r0, r1] and a quality flag; the sample
 //! thickness (or semi-infinite), eta and the provenance of the numbers. Files are validated on
 //! load so that a bad file is refused with a message naming the file and what to fix.
@@ -18,7 +18,7 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Silicone's refractive index (paper section 4), used when a file gives none.
 pub const DEFAULT_ETA: f64 = 1.41;
 
-/// Which reflectance a number is (architecture.md).
+/// Which reflectance a number is (docs/architecture.md, "Measurement JSON").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ReflectanceConvention {
     /// The paper's rho of eq. 6: 45-degree light, 0-degree view, Fresnel transmissions divided out.
@@ -250,13 +250,13 @@ pub struct Provenance {
     pub notes: Vec<String>,
     /// Diameter of the fibre that lit the profile, mm (0 = a pencil beam at the fibre centre, as
     /// simulators may use); the profile is the pencil-beam profile convolved with that disk.
-    /// Absent = not recorded (files from before issue 12, CSV imports): a fit then uses its
+    /// Absent = not recorded (older files, CSV imports): a fit then uses its
     /// `--fibre-mm`, by default the device's 1 mm.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fibre_diameter_mm: Option<f64>,
 }
 
-/// A measured sample or target (architecture.md).
+/// A measured sample or target (docs/architecture.md, "Measurement JSON").
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Measurement {
     pub format_version: u32,

@@ -8,7 +8,7 @@
 //!   `reflectance_percent` instead of `reflectance` for values in %. Side files default to the
 //!   `normal_diffuse_sce` convention (a spectrophotometer, specular excluded).
 //!
-//! README.md ("Measurements") shows examples; `data/examples/` has small ones.
+//! docs/guide.md ("Plain files") and docs/architecture.md ("Profile CSV") describe them; `data/examples/` has small ones.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

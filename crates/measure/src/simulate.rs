@@ -7,7 +7,7 @@
 //! `tintlab-optics` with its disk source, [`crate::simulate_mc`]).
 //!
 //! The device's profile source is a fibre of finite diameter (1 mm, [`DeviceSim::fibre_diameter_mm`])
-//! in contact with the sample (issue 12), so the profile the camera sees is the pencil-beam profile
+//! in contact with the sample, so the profile the camera sees is the pencil-beam profile
 //! convolved with that disk: P(r) = 1/(pi a^2) int_disk R_d(|x - y|) dy. A pencil-beam input is
 //! convolved here with the ring weights of [`tintlab_optics::fibre::FibreSource`] (the same
 //! machinery the fitting side uses) on a radial grid finer than a pixel, and the pixels read

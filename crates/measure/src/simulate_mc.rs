@@ -1,6 +1,6 @@
 //! The simulator's ground truth from the Monte Carlo of `tintlab-optics`: per band, the device
 //! reflectance rho (eq. 6) from the 45-degree source and the radial profile from the normal
-//! source of the device's fibre in contact (issue 12).
+//! source of the device's fibre in contact.
 //!
 //! The fibre is simulated as what it is, a disk source: photon packets enter uniformly over a
 //! disk of `fibre_diameter_mm` (the Monte Carlo's `source_disk_diameter_mm`) and the profile is

@@ -1,4 +1,4 @@
-//! Plain data shared by every tintlab stage (architecture.md, "Shared file formats"): the
+//! Plain data shared by every tintlab stage (docs/architecture.md, "File formats"): the
 //! wavelength bands, pigment sets (per-band reduced scattering and absorption per unit mass
 //! fraction) and recipes (mass fractions of the final cured part). Validation lives with the
 //! types so that every reader of these files refuses the same bad input.

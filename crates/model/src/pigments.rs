@@ -1,7 +1,7 @@
 //! Pigment sets: per-band reduced scattering and absorption coefficients per unit mass fraction
 //! (1/mm), for each pigment and the base silicone. A mixture's coefficients are the
 //! concentration-weighted sums over the pigments and the base (base fraction = 1 - sum of pigment
-//! fractions), band by band (optics.md, "Conventions").
+//! fractions), band by band (docs/architecture.md, "Optical conventions").
 
 use std::collections::BTreeMap;
 
@@ -17,7 +17,7 @@ pub struct PigmentCoefficients {
     pub sigma_a: Vec<f64>,
 }
 
-/// The pigment set file (architecture.md). `pigments` must contain `base`.
+/// The pigment set file (docs/architecture.md, "Pigment set JSON"). `pigments` must contain `base`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PigmentSet {
     pub name: String,
@@ -177,7 +177,7 @@ mod tests {
     fn shipped_table1_parses_and_mixes_like_the_notes_say() {
         let set = shipped();
         assert!(set.has_standard_bands());
-        // optics.md: 0.2 % white gives sigma_s' = 0.002 * 848.9 = 1.70 /mm in blue, plus base.
+        // docs/architecture.md ("Optical conventions"): 0.2 % white gives sigma_s' = 0.002 * 848.9 = 1.70 /mm in blue, plus base.
         let mix = set.mix(&[("white".to_string(), 0.002)].into()).unwrap();
         let expected = 0.002 * 848.9 + 0.998 * 0.078;
         assert!(

@@ -1,4 +1,4 @@
-//! Photons per second of the slab simulator, on one thread and on all cores, for the two
+//! Photons per second of the slab simulator, on one thread and on all cores, for two
 //! reference slabs (MCML measured here: about 1.5 M/s and 60 k/s on one thread): albedo 0.9,
 //! optical thickness 1 (sigma_t 1/mm, 1 mm), and albedo 0.99, sigma_t 2/mm, 20 mm (optical
 //! thickness 40). Normal pencil beam without profile (MCML's totals), with the radial profile, and the device

@@ -1,4 +1,4 @@
-//! Profile evaluation speed (issue 12): the Monte Carlo profile table against quantized
+//! Profile evaluation speed: the Monte Carlo profile table against quantized
 //! diffusion, per radius and per parameter change (prepare + 100 radii), bare and through the
 //! 1 mm fibre disk, for the same materials as benches/qd.rs.
 

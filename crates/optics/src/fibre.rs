@@ -1,4 +1,4 @@
-//! The device's profile source (issue 12): a fibre of diameter D in contact with the sample,
+//! The device's profile source: a fibre of diameter D in contact with the sample,
 //! lighting a disk uniformly. Since the slab is laterally homogeneous, the profile the device sees
 //! is the pencil-beam profile R (paper eq. 1's R_d) convolved with the disk:
 //!

@@ -1,5 +1,5 @@
 //! Tabulated Monte Carlo radial profiles R_opt(albedo, optical thickness; r) of the normal pencil
-//! beam in optical units (issue 12), and their interpolation. Tabulation and interpolation only:
+//! beam in optical units, and their interpolation. Tabulation and interpolation only:
 //! the physics is the simulator's ([`crate::monte_carlo`]), the source model (the device's fibre
 //! disk) is [`crate::fibre`].
 //!

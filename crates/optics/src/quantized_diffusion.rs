@@ -481,7 +481,7 @@ fn boundary_constants(eta: f64, method: MomentMethod) -> BoundaryConstants {
 /// wR(v) of a slab between extrapolated boundaries z = -z_b and z = d + z_b (width L = d + 2 z_b).
 ///
 /// Two exact representations of the same Green's function, each used where it converges fast:
-/// - v <= L^2: the multipole image sum (optics.md; Donner & Jensen 2005) over poles j = -N..N,
+/// - v <= L^2: the multipole image sum (Donner & Jensen 2005; docs/architecture.md, "Optical conventions") over poles j = -N..N,
 ///   sum_j C_phi [w_phi(0, d, m_r) - w_phi(0, d, -m_v)] + C_E [w_E(0, d, m_r) + w_E(0, d, -m_v)];
 /// - v > L^2: its Poisson-summed form, the slab's eigenmodes sin(k_n (z + z_b)), k_n = n pi / L,
 ///   each decaying as exp(-k_n^2 v / 2). Late in time the images cancel each other to many digits

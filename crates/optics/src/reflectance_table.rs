@@ -191,7 +191,7 @@ pub struct Table {
     pub std_error: Vec<Vec<f64>>,
     pub photons: Vec<Vec<u64>>,
     /// Extra albedo nodes inside the last albedo interval for a range of thick columns (absent
-    /// in files before session 8). See [`TopRefinement`].
+    /// in files built without them). See [`TopRefinement`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub top_refinement: Option<TopRefinement>,
 }
@@ -205,7 +205,7 @@ pub struct Table {
 /// around s ~ 1 / tau, and from tau ~ 10 on that knee falls inside the last interval, 0.021 wide
 /// in s. One Catmull-Rom segment there read up to 0.90 % below fresh Monte Carlo (tau 58.6,
 /// albedo 0.99988; -0.41 % at tau 17, -0.66 % at tau 100, and the semi-infinite column +0.4 %
-/// above: session 8, `tintlab mc` against `tintlab table lookup` at 1M photons), and the white
+/// above: `tintlab mc` against `tintlab table lookup` at 1M photons, before the refinement), and the white
 /// dilution set's brightest samples sit exactly there. With three extra nodes the shipped table
 /// is within 0.07 % on average (mean absolute) of 15 fresh 2M-photon runs there
 /// (`table_shipped.rs`). Thin columns need no extra nodes (their knee is at s > 0.06), and a thin
@@ -295,7 +295,7 @@ pub struct BuildInfo {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Seeding {
-    /// One stream per optical-thickness column, shared by its albedos (session 1-5 files): the
+    /// One stream per optical-thickness column, shared by its albedos (older files): the
     /// column's error is one common offset at every albedo, so a fit over samples at nearby
     /// optical thickness sees it as a bias (+0.08 % at the synthetic database's tau 10-17).
     #[default]
@@ -308,8 +308,8 @@ pub enum Seeding {
     /// bright thin slabs stalled (1 - a' off by up to 35x, `mc_sample_fit`).
     #[serde(rename = "cell_from_tau_10")]
     Cell,
-    /// An independent stream in every cell, thin columns included (session 6's first rebuilds,
-    /// the steps the shipped file's record nests).
+    /// An independent stream in every cell, thin columns included (the earlier build
+    /// steps the shipped file's record nests).
     #[serde(rename = "cell")]
     EveryCell,
 }
@@ -358,7 +358,7 @@ pub struct ReflectanceTables {
     pub grid: Grid,
     pub build: BuildInfo,
     pub tables: BTreeMap<Convention, Table>,
-    /// The normal pencil beam's radial profiles per cell (issue 12), from the same runs as
+    /// The normal pencil beam's radial profiles per cell, from the same runs as
     /// `normal_diffuse_sce`; absent in files built before them. See [`Self::profiles`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     profiles: Option<ProfileTable>,
@@ -568,7 +568,7 @@ impl ReflectanceTables {
             .map(|p| p.prepare(&self.grid))
             .ok_or_else(|| {
                 OpticsError::Other(
-                    "this reflectance table file has no radial profiles (built before issue 12):                      rebuild it with `tintlab table build`"
+                    "this reflectance table file has no radial profiles (built before tables carried profiles):                      rebuild it with `tintlab table build`"
                         .into(),
                 )
             })

@@ -1,4 +1,4 @@
-//! Rendering time of a 100-step protocol (issue 9 target: under 1 s): plain, and with the
+//! Rendering time of a 100-step protocol (target: under 1 s): plain, and with the
 //! predicted swatches and an image logo; and the prediction of the nine Table 2 parts.
 
 use criterion::{criterion_group, criterion_main, Criterion};

@@ -1,4 +1,4 @@
-//! tintlab's printed sheets (issue 9): the mixing protocol a technician works from at the bench,
+//! tintlab's printed sheets: the mixing protocol a technician works from at the bench,
 //! the completed record filed with the batch, and container labels with a QR code of the label
 //! id, as PDF (printpdf with an embedded DejaVu Sans so Greek, subscripts, ± and µ print).
 //! Layouts come from TOML templates (`templates/` at the repository root) a lab edits without

@@ -1,4 +1,4 @@
-//! Replicas (issue 13): cured samples made to reproduce a stored target. A replica's record links
+//! Replicas: cured samples made to reproduce a stored target. A replica's record links
 //! the sample to its target, the recipe it was made to, the plan the bench followed and the
 //! pigment set the recipe came from; the weighings that made it are found through the lineage.
 //!

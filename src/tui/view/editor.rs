@@ -1,4 +1,4 @@
-//! The Editor screen (issues 10 and 11): the lab's recipes on the left; on the right the
+//! The Editor screen: the lab's recipes on the left; on the right the
 //! recipe's colour (Lab, swatch) and translucency (mean free path per band), its twelve
 //! variations as swatches with CIEDE2000 and gamut status (blacked out when unreachable, as in
 //! the paper), and the shadow-edge previews of the recipe and of the chosen variation side by

@@ -1,4 +1,4 @@
-//! The target-history panel of the Targets screen (issue 13): a table of the target's replicas
+//! The target-history panel of the Targets screen: a table of the target's replicas
 //! (distance to the target, recipe as made) and a plot of the distance per replica on a log
 //! scale, so the technician sees the loop converge.
 

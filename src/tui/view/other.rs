@@ -105,7 +105,7 @@ pub fn targets(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
             }
         },
     }
-    // The target's replicas, when it has any (issue 13): history table and distance plot.
+    // The target's replicas, when it has any: history table and distance plot.
     let right = match app.lab.target_history.get(&m.name) {
         Some(rows) if !rows.is_empty() => {
             let [top, bottom] = ratatui::layout::Layout::vertical([

@@ -3,8 +3,9 @@
 //! right-justified in 10 characters, a space, the unit, then `?` when unstable and an optional
 //! legend (`NET`, `G`, `T`): `"     12.73 g    ?"`.
 //!
-//! Overload lines are not in the notes tintlab was built from: `OL`/`-OL-` and `UL`/`-UL-` are
-//! read as overload and underload (unverified); anything else that is not a weight is an error.
+//! Overload lines are not in the sources this parser follows (manufacturers' manuals and public
+//! drivers): `OL`/`-OL-` and `UL`/`-UL-` are read as overload and underload (unverified);
+//! anything else that is not a weight is an error.
 
 use super::{
     ascii_text, fmt_decimal, parse_decimal, strip_eol, Command, Frame, FrameError, WeightFrame,

@@ -168,7 +168,7 @@ pub fn parse_script(text: &str) -> Result<Vec<ScriptStep>, ScriptError> {
             },
             other => {
                 return Err(err(format!(
-                    "unknown step {other:?} (see the script format in the README)"
+                    "unknown step {other:?} (see the script format in docs/guide.md, The balance simulator)"
                 )))
             }
         };

@@ -3,7 +3,7 @@
 //! Every cell runs batches of photons until its standard error is below the target (relative to
 //! the reflectance, or an absolute floor where the reflectance is near 0). Every cell at optical
 //! thickness >= 10 has its own random stream, thinner columns one each ([`Seeding::Cell`]).
-//! Files before session 6 shared one stream per optical-thickness column ([`Seeding::Column`]:
+//! Older files shared one stream per optical-thickness column ([`Seeding::Column`]:
 //! common random numbers, meant to keep each column monotone in albedo); that made a column's
 //! error one offset common to all its albedos, which the pigment fit read as a bias of the model
 //! (a synthetic dilution database sits at optical thickness 10-17, on three columns). Thick slabs
@@ -38,8 +38,8 @@ pub struct BuildSpec {
     pub max_batches: u64,
     pub target_relative_se: f64,
     pub absolute_se_floor: f64,
-    /// Radii of the normal beam's radial profiles tallied in the `normal_diffuse_sce` runs (issue
-    /// 12); `None` builds totals only.
+    /// Radii of the normal beam's radial profiles tallied in the `normal_diffuse_sce` runs; `None`
+    /// builds totals only.
     pub profile_radii: Option<LogRadii>,
     /// Photons every `normal_diffuse_sce` cell runs at least when it tallies profiles. 0 (the
     /// shipped build): the totals' stopping rule alone, which gives bright thick cells as few as
@@ -530,7 +530,7 @@ pub struct TopSpec {
 }
 
 impl Default for TopSpec {
-    /// The shipped file's refinement (session 8).
+    /// The shipped file's refinement.
     fn default() -> Self {
         let b = BuildSpec::default();
         Self {
