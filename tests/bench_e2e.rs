@@ -109,7 +109,7 @@ fn headless_reoptimisation_is_recorded_as_a_decision_and_with_the_next_weighing(
     assert_eq!(shown[0]["decision"], "accepted");
     assert_eq!(shown[0]["step_id"], "s46");
     for key in ["done_steps", "total_steps", "current_step", "weighings"] {
-        assert!(v.get(key).is_some(), "the issue's key {key}");
+        assert!(v.get(key).is_some(), "the status JSON key {key}");
     }
     for (j, w) in s46.iter().enumerate().skip(2) {
         let t = w.target_g.unwrap();

@@ -1,4 +1,4 @@
-//! `tintlab bench run` opens the Bench screen (issue 8), for real in tmux: against a simulated
+//! `tintlab bench run` opens the Bench screen, for real in tmux: against a simulated
 //! MT-SICS balance on a pseudo-terminal given as `--port`, two additions are weighed through the
 //! screen (t tares, the test pours on the balance, c confirms), the TUI is SIGKILLed, and a rerun
 //! shows the same step and the last confirmed weighing, weighs on, and quitting restores the

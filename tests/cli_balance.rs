@@ -1,5 +1,5 @@
 //! The `tintlab balance` commands end to end: `simulate` in a child process, `read`, `tare`,
-//! `identify` against it through its pseudo-terminal, with the JSON keys.
+//! `identify` against it through its pseudo-terminal, with the documented JSON keys.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Stdio};

@@ -1,4 +1,4 @@
-//! `bench validate` end to end on a small scale (issue 4's validation benchmark): a pigment set
+//! `bench validate` end to end on a small scale (the validation benchmark): a pigment set
 //! fitted from a model-consistent database, recipes for the first targets by both methods, each
 //! recipe's own Monte Carlo against its target's, the table and the summaries. The full-size
 //! benchmark is `crates/fit/tests/mc_validation.rs` (minutes of Monte Carlo, `--ignored`).
@@ -102,7 +102,7 @@ fn the_text_report_has_the_table_and_dark_thin_targets_on_request() {
         "--no-local",
     ]);
     assert!(text.contains("rho err %"), "{text}");
-    // The first standard target and issue 12's seven dark and thin ones, global only.
+    // The first standard target and the seven dark and thin ones, global only.
     let rows: Vec<&str> = text
         .lines()
         .filter(|l| l.contains(" mc ") && l.contains(" global "))

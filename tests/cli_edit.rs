@@ -1,11 +1,11 @@
-//! `tintlab edit variations`: the JSON document keeps the issue's keys, and a missing pigment
+//! `tintlab edit variations`: the JSON document keeps its documented keys, and a missing pigment
 //! source is a clear error.
 
 mod support;
 use support::cli::{fails, json as json_of};
 
 #[test]
-fn variations_json_has_the_issue_keys() {
+fn variations_json_has_the_documented_keys() {
     let v = json_of(&[
         "edit",
         "variations",

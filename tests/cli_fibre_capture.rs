@@ -1,4 +1,4 @@
-//! Device captures seen through the 1 mm fibre (issue 12), end to end through the built binary:
+//! Device captures seen through the 1 mm fibre, end to end through the built binary:
 //! a capture simulated with the fibre, imported, and fitted with the default source (`measure
 //! fit` without `--fibre-mm` takes the fibre the import recorded) gives back the simulated
 //! parameters, for both profile models, while fitting it as a pencil beam (`--fibre-mm 0`) is

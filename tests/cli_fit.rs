@@ -1,5 +1,5 @@
 //! The fitting commands end to end: `simulate database` (model-consistent, fast), `pigments fit`,
-//! `recipe` (JSON keys of issue 4), and their bad-input errors.
+//! `recipe` (its documented JSON keys), and their bad-input errors.
 
 use std::path::Path;
 mod support;

@@ -1,4 +1,4 @@
-//! `tintlab mc` end to end: the JSON contract of issue 2, reproducibility, the readable output
+//! `tintlab mc` end to end: the JSON contract, reproducibility, the readable output
 //! and clear errors for bad arguments.
 
 mod support;
@@ -15,7 +15,7 @@ const BASE: [&str; 7] = [
 ];
 
 #[test]
-fn normal_source_json_has_the_issue_keys() {
+fn normal_source_json_has_the_documented_keys() {
     let mut args = BASE.to_vec();
     args.extend([
         "--thickness",

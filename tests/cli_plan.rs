@@ -1,4 +1,4 @@
-//! `tintlab plan` end to end: JSON keys of issue 6, the readable output, --out, shelf stock from
+//! `tintlab plan` end to end: the documented JSON keys, the readable output, --out, shelf stock from
 //! a file and from a lab database, and clear errors.
 
 use std::collections::BTreeMap;
@@ -16,7 +16,7 @@ fn table2() -> String {
 }
 
 #[test]
-fn json_has_the_issue_keys() {
+fn json_has_the_documented_keys() {
     let out = run(&["plan", &table2(), "--mass", "300", "--json"]);
     assert!(
         out.status.success(),

@@ -1,4 +1,4 @@
-//! `--profile-model qd|mc` (issue 12) on the commands that predict or fit appearance: accepted,
+//! `--profile-model qd|mc` on the commands that predict or fit appearance: accepted,
 //! passed through, and recorded as "profile_model" in their JSON results; bad values refused.
 
 mod support;

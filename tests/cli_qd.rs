@@ -20,7 +20,7 @@ fn base_with<'a>(changes: &[&'a str]) -> Vec<&'a str> {
 }
 
 #[test]
-fn json_has_the_issue_keys_and_the_library_values() {
+fn json_has_the_documented_keys_and_the_library_values() {
     let doc = json(&[base_with(&["--r", "0.5,1,2"]), vec!["--json"]].concat());
     let total = doc["total"].as_f64().unwrap();
     let r: Vec<f64> = doc["profile"]["r_mm"]

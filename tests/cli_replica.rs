@@ -1,5 +1,5 @@
-//! `tintlab replica add` and `tintlab replica list` through the real binary (issue 13
-//! follow-up): a weighed cured sample is recorded as a replica of a stored target, listed with
+//! `tintlab replica add` and `tintlab replica list` through the real binary: a
+//! weighed cured sample is recorded as a replica of a stored target, listed with
 //! its recipe and as-made composition (checked against the grams weighed, by hand), and once
 //! measured `recipe correct` works on it. Every refusal (unknown sample, not a cured sample, no
 //! weighing, replica of another target, bad thickness, bad recipe file, unknown names) gives a

@@ -1,4 +1,4 @@
-//! `tintlab table lookup|invert|build|check` end to end: the JSON contract of issue 2 on the
+//! `tintlab table lookup|invert|build|check` end to end: the JSON contract on the
 //! shipped tables, a small build and check into a temporary directory, and clear errors.
 
 mod support;

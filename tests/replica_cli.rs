@@ -1,4 +1,4 @@
-//! `recipe --db LAB` (issue 4) and `recipe correct` (issue 13) at the command line, on a real lab
+//! `recipe --db LAB` and `recipe correct` at the command line, on a real lab
 //! file: the lab's pigment sets and targets stand in for files and give the same recipe; a
 //! replica poured with a 30 % over-pour records its as-made composition and the correction uses
 //! it; bad input (a replica of another target, one without a measurement, a sample with a

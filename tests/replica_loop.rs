@@ -1,4 +1,4 @@
-//! The simulated replica loop (issue 13): a target, a pigment set perturbed 10-30 % from the
+//! The simulated replica loop: a target, a pigment set perturbed 10-30 % from the
 //! truth standing for an imperfect database, replicas "made" by recorded weighings and
 //! "measured" by the Monte Carlo with the TRUE pigments through the device simulator. Each
 //! replica goes through the real CLI as a technician runs the loop: `recipe TARGET --db LAB`

@@ -1,4 +1,4 @@
-//! The Targets screen's history panel (issue 13): a demo lab with three replicas of one target
+//! The Targets screen's history panel: a demo lab with three replicas of one target
 //! (two measured, one not yet), made by recorded weighings; the screen shows every replica with
 //! its distance to the target, its share of the first replica's distance and its as-made
 //! recipe, and the distance plot. Insta snapshot on TestBackend, plus checks on the history

@@ -398,7 +398,7 @@ fn refit_then_store_makes_the_new_set_the_one_in_use() {
         }
     }
     // The database was simulated from Table 1: absorption is recovered where it is large enough
-    // to be seen (session 1's recovery study: 0.3-4.7 %).
+    // to be seen (a recovery study on such databases: 0.3-4.7 %).
     let t = truth();
     for (p, c) in &t.pigments {
         for b in 0..5 {

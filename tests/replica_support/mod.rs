@@ -1,4 +1,4 @@
-//! Shared set-up for the replica-loop tests (issue 13): a lab whose materials are the pigments
+//! Shared set-up for the replica-loop tests: a lab whose materials are the pigments
 //! of Table 1, replicas "made" by recorded weighings, and samples "measured" by the Monte Carlo
 //! with the TRUE pigments through the device simulator (image capture, then import), as a real
 //! capture would be.

@@ -109,7 +109,7 @@ fn observer_of(name: &str) -> Observer {
 
 /// The 24 ColorChecker spectra (Ohta 1997 = ISO 17321-1) under D50/2°, D65/10°, A/2° and a
 /// 4700 K blackbody/2°, against colour-science's computation by the same method: XYZ within
-/// 1e-3, Lab within 1e-3 (the issue asks 0.1), sRGB within 1e-5.
+/// 1e-3, Lab within 1e-3 (0.1 is required), sRGB within 1e-5.
 #[test]
 fn colorchecker_matches_colour_science_reference() {
     let f = fixture("colorchecker_ohta_reference.json");

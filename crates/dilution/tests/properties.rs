@@ -1,4 +1,4 @@
-//! Property tests on random batches (issue 6, "How it is checked").
+//! Property tests on random batches.
 
 mod common;
 

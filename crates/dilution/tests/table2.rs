@@ -119,7 +119,7 @@ fn nine_recipes_merged() {
     common::check_error_bound(&p, |_, _| 0.05);
     let comp = accuracy::simulate(&p, |i, j| p.steps[i].inputs[j].grams);
     assert_eq!(comp.len(), p.steps.len());
-    // JSON keys of the issue.
+    // The Plan JSON's documented keys.
     let v = serde_json::to_value(&p).unwrap();
     for k in ["steps", "parts", "weighings", "waste_grams", "dropped"] {
         assert!(v.get(k).is_some(), "missing {k}");

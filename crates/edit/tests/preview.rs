@@ -1,4 +1,4 @@
-//! The shadow-edge preview (issue 10 item 5) against independent references:
+//! The shadow-edge preview against independent references:
 //! - the edge response of the QD profile against its closed form: QD is a sum of 2-D Gaussians
 //!   (optics::quantized_diffusion docs), and a 2-D Gaussian of variance v has the edge response
 //!   erfc(x / sqrt(2 v)) / 2, so the QD edge is sum_i w_i erfc(x / sqrt(2 v_i)) / 2 / sum_i w_i

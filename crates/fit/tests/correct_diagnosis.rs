@@ -1,4 +1,4 @@
-//! The replica diagnosis (issue 13) in a model-consistent world, where the cause of a miss is
+//! The replica diagnosis in a model-consistent world, where the cause of a miss is
 //! known: replicas "measured" with the forward model and the true pigments, made to the recipe of
 //! a set whose red absorption is 25 % too high and diagnosed with that set. Red absorbs in blue, cyan and green (Table 1: 515, 840,
 //! 1000 /mm) and hardly in red (9 /mm), so the model must say the replica is farther than

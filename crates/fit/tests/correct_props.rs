@@ -1,4 +1,4 @@
-//! Properties of the replica comparison (issue 13, `correct`): the measured-vs-measured distance
+//! Properties of the replica comparison (`correct`): the measured-vs-measured distance
 //! of eq. 7 / 9 is zero between a measurement and itself, blind to the profile's unknown scale
 //! (only shapes are compared, eq. 9's mean normalisation), and its reflectance term is exactly
 //! the squared reflectance difference, for random mixtures and thicknesses.

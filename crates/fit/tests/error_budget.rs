@@ -1,4 +1,4 @@
-//! Where the validation benchmark's reflectance error comes from (issue 4 / 12): each
+//! Where the validation benchmark's reflectance error comes from: each
 //! contribution measured on its own. Run with
 //! `cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture`.
 
@@ -464,7 +464,7 @@ fn budget_reflectance_floor() {
 ///   `BUDGET_REFLECTANCE_PHOTONS` (default the same): the measured reflectance's photons (a);
 /// - `BUDGET_WEIGHTS` (default "1"): weights w0 of the reflectance term to scan (d), applied to
 ///   the pigment fit too when the set is fitted (the term is `TINTLAB_REFLECTANCE_TERM`'s,
-///   relative by default; session 3's scan used `absolute`);
+///   relative by default; set `absolute` to scan eq. 7's own term);
 /// - `BUDGET_PIGMENTS` = `true` (default, Table 1), `fitted` (fitted from the Monte Carlo
 ///   dilution database by the same model, as the full validation does) or `both` (c);
 /// - `BUDGET_DEVICE_NOISE` = `on` (default, the validation's 0.1 % on rho and 1 % per profile
@@ -513,7 +513,7 @@ fn budget_recipe_factors() {
     };
     let start = std::time::Instant::now();
     // The database's own measurement: `BUDGET_DB_PHOTONS` reflectance photons (default 50000,
-    // session 6's validation database; the validation's is now 1000000);
+    // a quick database; the validation's is 1000000);
     // `BUDGET_PIGMENT_WEIGHT` fixes eq. 7's weight of the pigment fit (default: each scanned
     // weight, as for the recipe).
     let db_photons = env_u64("BUDGET_DB_PHOTONS", 50_000);

@@ -1,4 +1,4 @@
-//! The Monte Carlo profile model (issue 12) against fresh Monte Carlo of the device's capture
+//! The Monte Carlo profile model against fresh Monte Carlo of the device's capture
 //! (fibre disk source simulated photon by photon, not through the ring weights), and the QD model
 //! through the same fibre for comparison.
 

@@ -4,7 +4,7 @@
 //! 0.2-5 /mm and thickness 1.5 mm to semi-infinite must give back its parameters (noise-free
 //! within 0.1 %; with the synthetic device's noise within the tolerances stated there).
 //!
-//! Also the root cause of session 2's stall, checked directly: eq. 7's distance along sigma_t at
+//! Also the cause of a former stall on bright semi-infinite samples, checked directly: eq. 7's distance along sigma_t at
 //! the true albedo has a single minimum (the Monte Carlo table's node-to-node noise once made a
 //! local minimum at every alignment of its wiggles with the measured radii).
 //!
@@ -192,7 +192,7 @@ fn both_models_recover_their_own_parameters_on_a_fine_grid() {
 
 #[test]
 fn the_distance_has_a_single_minimum_along_sigma_t() {
-    // Session 2's stalled case (a' 0.995, sigma_t 1 /mm, semi-infinite), and a bright thick and
+    // The case that once stalled (a' 0.995, sigma_t 1 /mm, semi-infinite), and a bright thick and
     // a dark thin slab: at the true albedo, eq. 7's distance falls monotonically towards the
     // true sigma_t from both sides over a factor 2 either way (41 points).
     for which in MODELS {
@@ -315,7 +315,7 @@ fn every_demo_sample_converges_with_both_models() {
                 let best_other = at_truth.min(at_other);
                 // 1 %: a bright white's valley is so flat that LM (on a finite-difference
                 // Jacobian) stops 0.1 % above the other model's point 13 % away in sigma_t; a
-                // stall in another basin is several times worse (session 2: 1.8e-3 against
+                // stall in another basin is several times worse (a stalled fit: 1.8e-3 against
                 // 1e-12).
                 gap = gap.max(f.residual / best_other - 1.0);
                 if f.residual > best_other * (1.0 + CONVERGED_REL) + 1e-12 {

@@ -1,14 +1,14 @@
-//! The validation benchmark against Monte Carlo (paper section 10.1, issues 4 and 12), both
+//! The validation benchmark against Monte Carlo (paper section 10.1), both
 //! profile models side by side through the device's 1 mm fibre. The default test runs a small
-//! version (two targets, the ground-truth pigment set, few photons); the full benchmark (issue
-//! 4's 16 targets and issue 12's 7 dark and thin ones, a pigment set fitted by each model from
+//! version (two targets, the ground-truth pigment set, few photons); the full benchmark (the
+//! standard target set of 16 and the 7 dark and thin targets, a pigment set fitted by each model from
 //! one simulated Monte Carlo database, global and local) is
 //! `cargo test -p tintlab-fit --release --test mc_validation -- --ignored --nocapture`
 //! (about 30 min on this machine; `VALIDATION_PHOTONS` sets the photons per band of the profiles
 //! and of the comparison runs, default 200000; `VALIDATION_REFLECTANCE_PHOTONS` those of the
 //! targets' measured reflectance, default 4000000; `VALIDATION_DEVICE_NOISE=0` measures the
 //! targets without device noise, as the paper's path-traced targets; `TINTLAB_FIT_DATA=DIR`
-//! takes the tables from DIR/tables), and asserts the issues' targets after printing every
+//! takes the tables from DIR/tables), and asserts the accuracy targets after printing every
 //! table.
 //!
 //! Knobs for experiments and the error budget (none changes the default run):
@@ -16,7 +16,7 @@
 //!   so a fit or recipe change is re-validated in about a minute instead of 15;
 //! - `VALIDATION_SEED=N` another realisation of all the Monte Carlo (default 1);
 //! - `VALIDATION_DB_PHOTONS=RHO,PROFILE` the database's photons per band (default
-//!   `DilutionSpec`'s 1000000,200000; session 6 and before 50000,50000);
+//!   `DilutionSpec`'s 1000000,200000);
 //! - `VALIDATION_DB_EXTRA_WHITE=0.003` every colour dilution set repeated at 0.3 % white too
 //!   (`simulate database --extra-white`; not the paper's design);
 //! - `VALIDATION_DB_MODEL_ONLY=1` the database measured by the Monte Carlo profile model itself
@@ -224,7 +224,7 @@ fn small_validation_with_the_true_pigments() {
     println!("{}", table(&rows));
     for r in &rows {
         // Loose bounds for 30k photons (MC noise about 0.5 %); the full benchmark is stricter.
-        // QD's error on the dark thin target is the issue's point, so only MC is held to them.
+        // QD's error on the dark thin target is what the MC model is for, so only MC is held to them.
         if r.profile_model == ProfileModel::Qd && r.group == "dark-thin" {
             continue;
         }
@@ -257,7 +257,7 @@ fn small_validation_with_the_true_pigments() {
 
 #[test]
 #[ignore = "full benchmark: about 30 minutes of Monte Carlo; run with --ignored (see module docs)"]
-fn full_validation_meets_the_issue_targets() {
+fn full_validation_meets_the_accuracy_targets() {
     let photons = std::env::var("VALIDATION_PHOTONS")
         .ok()
         .and_then(|v| v.parse().ok())
@@ -318,7 +318,7 @@ fn full_validation_meets_the_issue_targets() {
         "database photons per band: reflectance {}, profile {} (VALIDATION_DB_PHOTONS)",
         db_spec.measure.reflectance_photons, db_spec.measure.profile_photons
     );
-    // The photons are always in the name (session 6's cache files without them were 50 000).
+    // The photons are always in the name, so a cache of another database is never reused.
     let db_file = cache.as_ref().map(|d| {
         d.join(format!(
             "database-{}-{}{db_tag}.json",
@@ -513,28 +513,28 @@ fn full_validation_meets_the_issue_targets() {
     check(
         mc_dt.mean_reflectance_error_percent <= 0.3,
         format!(
-            "issue 12: MC global on dark-thin, mean rho error {:.3} % <= 0.3 % (QD {:.3} %)",
+            "dark and thin targets: MC global, mean rho error {:.3} % <= 0.3 % (QD {:.3} %)",
             mc_dt.mean_reflectance_error_percent, qd_dt.mean_reflectance_error_percent
         ),
     );
     check(
         mc_dt.mean_mfp_error_percent <= 3.0,
         format!(
-            "issue 12: MC global on dark-thin, mean mfp error {:.2} % <= 3 % (QD {:.2} %)",
+            "dark and thin targets: MC global, mean mfp error {:.2} % <= 3 % (QD {:.2} %)",
             mc_dt.mean_mfp_error_percent, qd_dt.mean_mfp_error_percent
         ),
     );
     check(
         mc_std.mean_reflectance_error_percent <= 0.10,
         format!(
-            "issue 4: MC global on the 16, mean rho error {:.3} % <= 0.10 %",
+            "standard target set: MC global, mean rho error {:.3} % <= 0.10 %",
             mc_std.mean_reflectance_error_percent
         ),
     );
     check(
         mc_std.mean_mfp_error_percent <= 4.0,
         format!(
-            "issue 4: MC global on the 16, mean mfp error {:.2} % <= 4 %",
+            "standard target set: MC global, mean mfp error {:.2} % <= 4 %",
             mc_std.mean_mfp_error_percent
         ),
     );
@@ -542,7 +542,7 @@ fn full_validation_meets_the_issue_targets() {
         mc_std_local.dark_or_thin_reflectance_error_percent
             < mc_std.dark_or_thin_reflectance_error_percent,
         format!(
-            "issue 4: local better than global on dark or thin (MC): {:.3} % < {:.3} %",
+            "standard target set: local better than global on dark or thin (MC): {:.3} % < {:.3} %",
             mc_std_local.dark_or_thin_reflectance_error_percent,
             mc_std.dark_or_thin_reflectance_error_percent
         ),

@@ -43,7 +43,7 @@ fn model_of(which: ProfileModel) -> &'static dyn ForwardModel {
     .as_ref()
 }
 
-/// Both profile models (session 2's Monte Carlo model stalled on the semi-infinite case below,
+/// Both profile models (the Monte Carlo model once stalled on the semi-infinite case below,
 /// a' 0.995, sigma_t 1 /mm, at 1.47 /mm: the table's node-to-node noise, now smoothed on load).
 fn both_models() -> [(ProfileModel, &'static dyn ForwardModel); 2] {
     [

@@ -5,9 +5,9 @@
 //! 1 % in 20 mm, seed 1, measured by Monte Carlo: `tests/mc_validation.rs`);
 //! `pigments-w0-1.json` the pigment set fitted from that benchmark's Monte Carlo database with
 //! `TINTLAB_REFLECTANCE_WEIGHT=1`. With the recipe's reflectance weight at 0.1, the start the
-//! linear solve gave with session 7's tables (white 1.04 % plus 0.01 % each of green and red) ends
-//! at no pigment at all, 70 % off in reflectance. Since session 8's extra table nodes near
-//! albedo 1 the linear solve starts elsewhere (white 1.01 %, red 3e-7 %) and succeeds at once, so
+//! linear solve gave with tables before their extra top-albedo nodes (white 1.04 % plus 0.01 %
+//! each of green and red) ends at no pigment at all, 70 % off in reflectance. With the extra
+//! table nodes near albedo 1 the linear solve starts elsewhere (white 1.01 %, red 3e-7 %) and succeeds at once, so
 //! the test now gives the solver that poor start itself. The test sets both weights itself; it is
 //! the only test in this binary, so the environment is its own. If the shipped tables change, the
 //! first assertion may stop reproducing the failure: look for another start or case.
@@ -30,7 +30,7 @@ fn an_out_of_gamut_start_is_retried_from_single_pigments() {
     let model = model_for(ProfileModel::Mc, Some(1.0), &workspace_data_dir()).unwrap();
     let opts = RecipeOptions::default();
 
-    // Session 7's linear start: one solve from it fails (this is what the second starts are for).
+    // The poor linear start: one solve from it fails (this is what the second starts are for).
     let names = set.pigment_names();
     let poor = nalgebra::DVector::from_iterator(
         names.len(),

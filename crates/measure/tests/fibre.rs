@@ -1,4 +1,4 @@
-//! The device simulator sees the sample through its fibre (issue 12): the rendered profile is
+//! The device simulator sees the sample through its fibre: the rendered profile is
 //! the pencil-beam profile convolved with the fibre's disk, checked against an independent direct
 //! 2-D quadrature over the disk; the capture records the fibre and the import carries it into the
 //! Measurement; captures without the field (older manifests) still import, with a stated meaning.

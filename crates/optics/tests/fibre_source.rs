@@ -1,4 +1,4 @@
-//! The fibre-disk convolution (issue 12) against independent references: the closed form of a
+//! The fibre-disk convolution against independent references: the closed form of a
 //! Gaussian at the disk's centre, a brute-force 2-D quadrature over the disk in its own polar
 //! coordinates (a different parametrisation from the ring kernel), power conservation, and a
 //! Monte Carlo run whose photons enter uniformly over the disk.

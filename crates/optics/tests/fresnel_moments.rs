@@ -1,7 +1,7 @@
 //! Fresnel moments and diffusion boundary constants against independent references: mpmath
 //! quadrature of the exact Fresnel equations (fixtures/fresnel_moments.json, made by
 //! fixtures/make_fresnel_moments.py), the published d'Eon & Irving (2011) fits, and the values
-//! optics.md quotes at eta = 1.41.
+//! docs/architecture.md ("Optical conventions") quotes at eta = 1.41.
 
 use serde_json::Value;
 use tintlab_optics::fresnel::{
@@ -42,7 +42,7 @@ fn zeroth_moment_is_hemispherical_reflectance_limits() {
 
 /// How far the fits stray from the exact moments over eta in [1.2, 1.6] (measured with mpmath on
 /// a 0.04 grid): C1 within 0.21 %, C2 up to 1.79 % (at 1.2; 0.63 % at 1.41), and the quantities
-/// the diffusion model actually uses, A, C_phi and C_E, within 0.45 %. The example bound
+/// the diffusion model actually uses, A, C_phi and C_E, within 0.45 %. The required bound
 /// of 0.5 % therefore holds for C1, A, C_phi and C_E; C2's fit is rougher and gets 2 %.
 #[test]
 fn fits_agree_with_quadrature_for_eta_1_2_to_1_6() {
@@ -73,7 +73,7 @@ fn fits_agree_with_quadrature_for_eta_1_2_to_1_6() {
 
 #[test]
 fn values_at_1_41_match_the_notes() {
-    // optics.md: fits 2C1 = 0.53726, 3C2 = 0.39452, A = 3.0136; exact 0.53641, 0.39690, 3.0132.
+    // docs/architecture.md: fits 2C1 = 0.53726, 3C2 = 0.39452, A = 3.0136; exact 0.53641, 0.39690, 3.0132.
     let fit = BoundaryConstants::new(1.41, MomentMethod::Fit);
     let exact = BoundaryConstants::new(1.41, MomentMethod::Exact);
     assert!((2.0 * fit.c1 - 0.53726).abs() < 1e-5);

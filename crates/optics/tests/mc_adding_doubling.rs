@@ -1,6 +1,6 @@
 //! The Monte Carlo slab simulator against Prahl's adding-doubling (iadpython), an independent
 //! method: normal pencil beam, eta 1.41 in air, albedo 0.3 to 0.9999, optical thickness 0.1 to
-//! semi-infinite. Tolerance (issue 2): 3 standard errors or 0.3 % absolute, whichever is larger,
+//! semi-infinite. Tolerance: 3 standard errors or 0.3 % absolute, whichever is larger,
 //! for the diffuse reflectance (specular excluded, fixture `rd`) and the total transmittance
 //! (fixture `td`, unscattered beam included). Run with `--nocapture` to see every deviation.
 

@@ -1,4 +1,4 @@
-//! The shipped table's radial profiles (issue 12) against fresh Monte Carlo runs at random
+//! The shipped table's radial profiles against fresh Monte Carlo runs at random
 //! off-grid (albedo, optical thickness, radius) points, their integral against the table's own
 //! totals, and table x fibre against the simulator's own disk source.
 //!
@@ -170,7 +170,7 @@ fn off_grid_profiles_match_fresh_monte_carlo_fast_subset() {
     assert_all_pass(&off_grid(10, 400_000, 2026));
 }
 
-/// The issue's check: 50 points (same generator as the fast subset, which is its first 10).
+/// The full check: 50 points (same generator as the fast subset, which is its first 10).
 #[test]
 #[ignore]
 fn off_grid_profiles_match_fresh_monte_carlo_50_points() {

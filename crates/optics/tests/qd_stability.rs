@@ -1,4 +1,4 @@
-//! Numerical robustness of the QD model over the whole parameter range the issue names (albedo
+//! Numerical robustness of the QD model over the whole parameter range recipes need (albedo
 //! 0.01 to 0.99999, optical thickness 0.1 to semi-infinite, r from 0 to 50 mm) and beyond, energy
 //! conservation at albedo 1, and clear errors for bad input.
 

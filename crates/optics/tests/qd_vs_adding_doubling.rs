@@ -5,7 +5,7 @@
 //! QD's total is per unit power transmitted into the slab (the paper's eq. 1), adding-doubling's
 //! rd per unit incident power, so the comparison multiplies QD by the entry transmittance
 //! T(0) = 1 - ((n - 1)/(n + 1))^2. With that factor and a single a' in the source, QD is within
-//! 3.8 % of adding-doubling for every albedo >= 0.9 at optical thickness >= 1 (the issue asks for
+//! 3.8 % of adding-doubling for every albedo >= 0.9 at optical thickness >= 1 (the required bound is
 //! 5 %; the largest gaps, -3.7 %, are at optical thickness 1, and thick samples agree within
 //! 1.8 %). Thinner slabs are outside diffusion's validity: at sigma_t' d = 0.5 QD is 6-10 % low,
 //! at 0.1 it misses the single-scattering-dominated reflectance by 34-42 %. Those points are

@@ -1,5 +1,5 @@
 //! The shipped reflectance tables (data/tables/reflectance_tables.json): layout and precision as
-//! issue 2 asks, interpolation against independent references (adding-doubling, and fresh Monte
+//! the table format requires, interpolation against independent references (adding-doubling, and fresh Monte
 //! Carlo runs between the nodes), monotonicity and inversion.
 
 use std::sync::OnceLock;
@@ -287,7 +287,7 @@ struct McPoint {
 /// points between the extra nodes (fixture from `make_last_albedo_interval_mc.py`, 0.065 % SE
 /// each): the mean and the mean absolute relative difference within 0.1 %, every point within
 /// 0.35 % (the table's extra entries have 0.1 % SE). The same file without its extra nodes is
-/// off by 0.35 % in the mean absolute difference (session 8): the check can tell.
+/// off by 0.35 % in the mean absolute difference: the check can tell.
 #[test]
 fn device_table_matches_fresh_simulation_in_its_last_albedo_interval() {
     let fx: McFixture =

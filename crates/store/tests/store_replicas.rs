@@ -1,4 +1,4 @@
-//! Replicas (issue 13) and the pigment-set listing (issue 4's `recipe --db`): a replica's as-made
+//! Replicas and the pigment-set listing (`recipe --db`): a replica's as-made
 //! composition comes from its weighings through the dilution lineage (checked against fractions
 //! worked out by hand from the grams poured), an over-pour shows in it, later additions to the
 //! stock it came from do not; bad input is refused with the database unchanged; a database made
