@@ -291,11 +291,7 @@ pub struct Status {
 
 pub fn status(db: &Path, plan_path: &Path) -> Result<Status> {
     let plan = read_plan(plan_path)?;
-    if !db.exists() {
-        bail!("no lab database at {}; give --db LAB", db.display());
-    }
-    let store = Store::open(db)
-        .with_context(|| format!("cannot open the lab database {}", db.display()))?;
+    let store = Store::open_read_only(db)?;
     let total_steps = plan.steps.len();
     let Some(id) = find_plan(&store, &plan_name(plan_path), &plan)? else {
         return Ok(Status {
@@ -329,14 +325,7 @@ pub struct Prepared {
 /// the recorded weighings and decisions, and check the lab has what the rest of the plan draws.
 pub fn prepare(db: &Path, plan_path: &Path) -> Result<Prepared> {
     let plan = read_plan(plan_path)?;
-    if !db.exists() {
-        bail!(
-            "no lab database at {}; give the lab with --db LAB (or create one with `tintlab db init`)",
-            db.display()
-        );
-    }
-    let mut store = Store::open(db)
-        .with_context(|| format!("cannot open the lab database {}", db.display()))?;
+    let mut store = Store::open_existing(db)?;
     let name = plan_name(plan_path);
     let plan_id = match find_plan(&store, &name, &plan)? {
         Some(id) => id,

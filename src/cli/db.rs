@@ -41,12 +41,16 @@ pub enum DbCommand {
     },
 }
 
-/// Open the lab database, which must exist (only `db init` creates one).
+/// Open the lab database for reading and writing: it must exist and be up to date (only
+/// `db init` creates or upgrades one).
 pub fn open_existing(db: &Path) -> Result<Store> {
-    if !db.exists() {
-        bail!("no lab database at {}; create it with `tintlab db init` (or choose another with --db PATH)", db.display());
-    }
-    Store::open(db).with_context(|| format!("cannot open the lab database {}", db.display()))
+    Ok(Store::open_existing(db)?)
+}
+
+/// Open the lab database read-only, for commands that only read: the file is never created,
+/// migrated or otherwise changed.
+pub fn open_read_only(db: &Path) -> Result<Store> {
+    Ok(Store::open_read_only(db)?)
 }
 
 #[derive(Serialize)]
@@ -68,8 +72,7 @@ struct BackupOut {
 pub fn run(args: &DbArgs, ctx: &Context) -> Result<()> {
     match &args.command {
         DbCommand::Init { json } => {
-            let store = Store::open(&ctx.db)
-                .with_context(|| format!("cannot open or create {}", ctx.db.display()))?;
+            let store = Store::open(&ctx.db)?;
             let r = store.open_report();
             let out = InitOut {
                 db: ctx.db.display().to_string(),
@@ -102,7 +105,7 @@ pub fn run(args: &DbArgs, ctx: &Context) -> Result<()> {
             })
         }
         DbCommand::Check { json } => {
-            let store = open_existing(&ctx.db)?;
+            let store = open_read_only(&ctx.db)?;
             let report = store.check().context("the check could not run")?;
             emit(*json, &report, || {
                 let mut s = format!(
@@ -134,7 +137,7 @@ pub fn run(args: &DbArgs, ctx: &Context) -> Result<()> {
             Ok(())
         }
         DbCommand::Backup { path, json } => {
-            let store = open_existing(&ctx.db)?;
+            let store = open_read_only(&ctx.db)?;
             store
                 .backup(path)
                 .with_context(|| format!("cannot back up to {}", path.display()))?;

@@ -51,6 +51,9 @@ pub struct PreviewArgs {
     /// Where to write the PNG.
     #[arg(long, value_name = "FILE.png")]
     pub out: PathBuf,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    pub force: bool,
     /// Height of the field of view across the edge, in mm (default: chosen so the whole glow
     /// shows; give the same value to compare recipes at one scale).
     #[arg(long)]
@@ -127,16 +130,8 @@ pub fn pigment_set(source: &PigmentSource, ctx: &Context) -> Result<PigmentSet> 
     if !ctx.db_explicit {
         bail!("say which pigments to use: --pigments SET.json (e.g. data/pigments/papas2013-table1.json), or --db LAB for the lab's stored pigment sets");
     }
-    // Reading only: never create a lab database by asking it for pigments.
-    if !ctx.db.exists() {
-        bail!(
-            "the lab database {} does not exist; create it with `tintlab db init --db {}` or give --pigments SET.json",
-            ctx.db.display(),
-            ctx.db.display()
-        );
-    }
-    let store = tintlab_store::Store::open(&ctx.db)
-        .with_context(|| format!("cannot open the lab database {}", ctx.db.display()))?;
+    // Reading only: never create or change a lab database by asking it for pigments.
+    let store = super::db::open_read_only(&ctx.db)?;
     let stored = store.choose_pigment_set(source.pigment_set.as_deref())?;
     let set: PigmentSet = serde_json::from_value(stored.set).with_context(|| {
         format!(
@@ -208,11 +203,11 @@ fn run_preview(a: &PreviewArgs, ctx: &Context) -> Result<()> {
     let p = tintlab_edit::preview(&app, &c, a.field_mm, a.height_px)
         .with_context(|| format!("rendering the preview of {}", a.recipe.display()))?;
     let raster = tintlab_edit::image::raster(&[&p], a.width_px)?;
-    tintlab_edit::image::write_png(
-        &raster,
-        &a.out,
-        &format!("{}: shadow-edge preview", recipe.name),
-    )?;
+    let png =
+        tintlab_edit::image::encode_png(&raster, &format!("{}: shadow-edge preview", recipe.name))?;
+    let mut inputs = vec![a.recipe.as_path()];
+    inputs.extend(a.source.pigments.as_deref());
+    super::write_out(&a.out, a.force, &inputs, &png)?;
     let out = PreviewOutput {
         recipe: recipe.name.clone(),
         thickness_mm: thickness,

@@ -47,6 +47,9 @@ pub struct ImportArgs {
     /// Write the Measurement JSON here.
     #[arg(long, value_name = "FILE.json")]
     pub out: Option<PathBuf>,
+    /// Replace --out if it exists (never one of the import's own files).
+    #[arg(long)]
+    pub force: bool,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -276,9 +279,32 @@ fn import(a: &ImportArgs) -> Result<()> {
         thickness_mm: a.thickness.as_deref().map(parse_thickness).transpose()?,
         bands,
     };
+    // A capture folder's manifest is an input too (the folder itself is not a file).
+    let manifests = ["capture.toml", "capture.json"].map(|n| a.path.join(n));
+    if let Some(out) = &a.out {
+        super::check_out(out, a.force, &[&a.path, &manifests[0], &manifests[1]])?;
+    }
     let (m, report) = import_path(&req)?;
     if let Some(out) = &a.out {
-        m.write(out)?;
+        // Every file the import read (the manifest, images, side files) is an input.
+        let read: Vec<PathBuf> = m
+            .provenance
+            .source_files
+            .iter()
+            .map(|f| PathBuf::from(&f.path))
+            .collect();
+        let mut inputs: Vec<&std::path::Path> = read.iter().map(|p| p.as_path()).collect();
+        inputs.push(&a.path);
+        inputs.extend(manifests.iter().map(|p| p.as_path()));
+        inputs.extend(a.reflectance.as_deref());
+        inputs.extend(a.bands.as_deref());
+        m.validate().map_err(|e| e.in_file(out))?;
+        super::write_out(
+            out,
+            a.force,
+            &inputs,
+            (m.to_json_string() + "\n").as_bytes(),
+        )?;
     }
     let output = ImportOutput {
         report: &report,

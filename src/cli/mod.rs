@@ -2,12 +2,13 @@
 //! print a readable summary, or one JSON document on stdout with `--json`; errors go to stderr
 //! with a non-zero exit code.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use serde::Serialize;
+use tintlab_files::{Output, Overwrite};
 
 mod balance;
 mod bench;
@@ -148,6 +149,21 @@ fn run(cli: Cli, ctx: &Context) -> Result<()> {
         Some(Command::Sheet(args)) => sheet::run(&args, ctx),
         Some(Command::Edit(args)) => edit::run(&args, ctx),
     }
+}
+
+/// Write a command's output file through the one atomic writer (`tintlab-files`): refused when
+/// it exists unless `force` (`--force`), always refused when it is one of `inputs`.
+pub fn write_out(path: &Path, force: bool, inputs: &[&Path], bytes: &[u8]) -> Result<()> {
+    let out = Output::new(path, Overwrite::from_force(force)).with_inputs(inputs);
+    Ok(tintlab_files::write_output_bytes(&out, bytes)?)
+}
+
+/// Check an output path against the same rules before expensive work, so a refusal costs
+/// nothing (the write checks again).
+pub fn check_out(path: &Path, force: bool, inputs: &[&Path]) -> Result<()> {
+    Ok(Output::new(path, Overwrite::from_force(force))
+        .with_inputs(inputs)
+        .check()?)
 }
 
 /// Print `value` as one JSON document when `json` is set, otherwise the human summary.

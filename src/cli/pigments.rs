@@ -36,6 +36,9 @@ pub struct FitArgs {
     /// Where to write the fitted pigment set (JSON).
     #[arg(long, value_name = "SET.json")]
     pub out: PathBuf,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    pub force: bool,
     /// Cure limit written into the set (total pigment mass fraction).
     #[arg(long, default_value_t = 0.05)]
     pub max_total: f64,
@@ -151,6 +154,7 @@ fn fit(a: &FitArgs) -> Result<()> {
             a.max_total
         );
     }
+    super::check_out(&a.out, a.force, &[&a.database])?;
     let db = Database::read(&a.database)?;
     let (model_args, _) =
         super::measure::model_args_for_all(&a.model, db.samples.iter().map(|s| &s.measurement))?;
@@ -163,7 +167,7 @@ fn fit(a: &FitArgs) -> Result<()> {
     let fit = fit_pigments(model.as_ref(), &db, &opts)
         .with_context(|| format!("fitting pigments to {}", a.database.display()))?;
     let text = serde_json::to_string_pretty(&fit.set)? + "\n";
-    std::fs::write(&a.out, text).with_context(|| format!("writing {}", a.out.display()))?;
+    super::write_out(&a.out, a.force, &[&a.database], text.as_bytes())?;
     super::emit(a.json, &fit, || {
         let mut s = format!(
             "fitted {} pigments (and the base) to {} samples in {:.1} s with model {}; wrote {}\n",
@@ -233,6 +237,9 @@ pub struct SimulateDatabaseArgs {
     /// Where to write the database.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    pub force: bool,
     /// Concentrations per colour dilution set.
     #[arg(long, default_value_t = 5)]
     pub levels: usize,
@@ -298,6 +305,7 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
             }
         );
     }
+    super::check_out(&a.out, a.force, &[&a.pigments])?;
     let truth = PigmentSet::read(&a.pigments)?;
     let model = model_from(&a.model)?;
     let spec = DilutionSpec {
@@ -317,7 +325,7 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
     check_extra_white(&a.extra_white, truth.max_total_fraction)?;
     let t = std::time::Instant::now();
     let db = simulate_database(model.as_ref(), &truth, &spec)?;
-    db.write(&a.out)?;
+    super::write_out(&a.out, a.force, &[&a.pigments], db.to_json()?.as_bytes())?;
     #[derive(serde::Serialize)]
     struct Out<'a> {
         out: String,

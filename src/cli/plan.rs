@@ -42,6 +42,9 @@ pub struct PlanArgs {
     /// Write the plan JSON to this file (for `tintlab bench run` and `tintlab sheet`).
     #[arg(long, value_name = "PLAN.json")]
     pub out: Option<PathBuf>,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    pub force: bool,
     /// Print the plan as one JSON document instead of text.
     #[arg(long)]
     pub json: bool,
@@ -97,7 +100,12 @@ pub fn run(args: &PlanArgs, ctx: &Context) -> Result<()> {
     };
     let plan = tintlab_dilution::plan(&req).context("cannot plan this batch")?;
     if let Some(out) = &args.out {
-        write_plan(out, &plan)?;
+        write_plan(
+            out,
+            args,
+            ctx.db_explicit.then_some(ctx.db.as_path()),
+            &plan,
+        )?;
     }
     emit(args.json, &plan, || {
         let mut text = render::render_text(&plan);
@@ -118,14 +126,7 @@ fn read_stock(path: &Path) -> Result<Vec<ShelfStock>> {
 /// The lab's open dilution containers as shelf stock. The inventory keeps no expiry per
 /// container, so none is checked.
 fn stock_from_db(db: &Path) -> Result<Vec<ShelfStock>> {
-    if !db.exists() {
-        bail!(
-            "no lab database at {}; create it first or plan with --stock FILE",
-            db.display()
-        );
-    }
-    let store = tintlab_store::Store::open(db)
-        .with_context(|| format!("cannot open the lab database {}", db.display()))?;
+    let store = super::db::open_read_only(db)?;
     let containers = store
         .containers()
         .context("cannot list the lab's containers")?;
@@ -144,8 +145,12 @@ fn stock_from_db(db: &Path) -> Result<Vec<ShelfStock>> {
         .collect())
 }
 
-fn write_plan(path: &Path, plan: &Plan) -> Result<()> {
-    let text = serde_json::to_string_pretty(plan)?;
-    std::fs::write(path, text + "\n")
-        .with_context(|| format!("cannot write the plan to {}", path.display()))
+fn write_plan(path: &Path, args: &PlanArgs, db: Option<&Path>, plan: &Plan) -> Result<()> {
+    let text = serde_json::to_string_pretty(plan)? + "\n";
+    let mut inputs: Vec<&Path> = args.recipes.iter().map(|p| p.as_path()).collect();
+    inputs.extend(args.stock.as_deref());
+    inputs.extend(args.rules.as_deref());
+    inputs.extend(args.pigments.as_deref());
+    inputs.extend(db);
+    super::write_out(path, args.force, &inputs, text.as_bytes())
 }

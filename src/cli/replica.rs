@@ -222,7 +222,7 @@ struct ListOut {
 }
 
 fn list(a: &ListArgs, ctx: &Context) -> Result<()> {
-    let store = lab(ctx)?;
+    let store = super::db::open_read_only(&ctx.db)?;
     let targets = match &a.target {
         Some(t) => {
             require_target(&store, t)?;

@@ -28,6 +28,9 @@ pub struct Common {
     /// Where to write the PDF.
     #[arg(long, value_name = "FILE.pdf")]
     pub out: PathBuf,
+    /// Replace --out if it exists.
+    #[arg(long)]
+    pub force: bool,
     /// Layout template (TOML; default: the built-in copy of templates/protocol.toml or
     /// templates/labels-a4.toml / labels-letter.toml).
     #[arg(long, value_name = "FILE.toml")]
@@ -202,8 +205,7 @@ fn predict_into(info: &mut SheetInfo, plan: &Plan, p: &Predict, ctx: &Context) -
     let set = match &p.pigments {
         Some(path) => Some(PigmentSet::read(path)?),
         None if ctx.db_explicit => {
-            let store = tintlab_store::Store::open(&ctx.db)
-                .with_context(|| format!("cannot open the lab database {}", ctx.db.display()))?;
+            let store = super::db::open_read_only(&ctx.db)?;
             let set = stored_pigment_set(&store, p.pigment_set.as_deref())?;
             if set.is_none() {
                 info.prediction_note = Some(format!(
@@ -243,8 +245,7 @@ fn protocol_template(c: &Common) -> Result<ProtocolTemplate> {
 }
 
 fn lots_from_db(plan: &Plan, db: &Path) -> Result<BTreeMap<String, Vec<String>>> {
-    let store = tintlab_store::Store::open(db)
-        .with_context(|| format!("cannot open the lab database {}", db.display()))?;
+    let store = super::db::open_read_only(db)?;
     lots_from_store(plan, &store)
 }
 
@@ -335,8 +336,9 @@ pub fn run(args: &SheetArgs, ctx: &Context) -> Result<()> {
             (c, tintlab_sheet::render_labels(&plan, &tpl, &info)?)
         }
     };
-    std::fs::write(&common.out, &pdf)
-        .with_context(|| format!("cannot write {}", common.out.display()))?;
+    let mut inputs = vec![common.plan.as_path()];
+    inputs.extend(common.template.as_deref());
+    super::write_out(&common.out, common.force, &inputs, &pdf)?;
     println!("wrote {} ({} bytes)", common.out.display(), pdf.len());
     Ok(())
 }

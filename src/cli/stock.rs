@@ -10,7 +10,7 @@ use clap::{Args, Subcommand};
 use serde::Serialize;
 use tintlab_store::*;
 
-use super::db::open_existing;
+use super::db::{open_existing, open_read_only};
 use super::{emit, Context};
 
 #[derive(Debug, Args)]
@@ -339,7 +339,7 @@ struct RecordedOut {
 pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
     match &args.command {
         StockCommand::List { open, kind, json } => {
-            let store = open_existing(&ctx.db)?;
+            let store = open_read_only(&ctx.db)?;
             let kind: Option<ContainerKind> = kind.as_deref().map(str::parse).transpose()?;
             let cs: Vec<Container> = store
                 .containers()?
@@ -384,7 +384,7 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
             })
         }
         StockCommand::Show { label, json } => {
-            let store = open_existing(&ctx.db)?;
+            let store = open_read_only(&ctx.db)?;
             let d = store.container_detail(label)?;
             let weighings = store.weighings_of(label)?;
             let out = ShowOut {
@@ -448,7 +448,7 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
             if containers.is_none() && lots.is_none() {
                 bail!("nothing to export: give --containers PATH and/or --lots PATH");
             }
-            let store = open_existing(&ctx.db)?;
+            let store = open_read_only(&ctx.db)?;
             let mut lines = vec![];
             if let Some(p) = lots {
                 let f = std::fs::File::create(p)

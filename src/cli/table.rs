@@ -46,6 +46,9 @@ pub struct BuildArgs {
     /// Directory to write reflectance_tables.json into (default: the shipped data/tables).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Replace reflectance_tables.json in that directory if it exists.
+    #[arg(long)]
+    pub force: bool,
     /// Base random seed.
     #[arg(long, default_value_t = BuildSpec::default().seed)]
     pub seed: u64,
@@ -115,6 +118,9 @@ pub struct RefineTopArgs {
     /// Directory to write reflectance_tables.json into (default: the shipped data/tables).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Replace reflectance_tables.json in that directory if it exists.
+    #[arg(long)]
+    pub force: bool,
     /// The convention to refine.
     #[arg(long, value_parser = parse_convention, default_value = "device_45_0")]
     pub convention: Convention,
@@ -292,6 +298,8 @@ fn build(a: &BuildArgs) -> Result<()> {
         ..BuildSpec::default()
     };
     let out = out_file(a.out.as_deref())?;
+    let inputs: Vec<&Path> = a.base.as_deref().into_iter().collect();
+    super::check_out(&out, a.force, &inputs)?;
     let grid = spec.grid()?;
     let conventions = if a.convention.is_some() { 1 } else { 2 };
     let bar = progress_bar(
@@ -310,7 +318,7 @@ fn build(a: &BuildArgs) -> Result<()> {
         _ => reflectance_table::build(&spec, created, &|done, _| bar.set_position(done as u64))?,
     };
     bar.finish_and_clear();
-    write_atomically(&out, &tables.to_json())?;
+    super::write_out(&out, a.force, &inputs, tables.to_json().as_bytes())?;
     tracing::info!(file = %out.display(), seconds = tables.build.seconds, "table build done");
     let bytes = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
     emit(
@@ -346,6 +354,7 @@ fn refine_top(a: &RefineTopArgs) -> Result<()> {
     let base = ReflectanceTables::load(&a.base)
         .with_context(|| format!("the base table file {}", a.base.display()))?;
     let out = out_file(a.out.as_deref())?;
+    super::check_out(&out, a.force, &[&a.base])?;
     let bar = progress_bar(0, "simulating extra top nodes");
     let created = Some(chrono::Utc::now().to_rfc3339());
     let tables =
@@ -354,7 +363,7 @@ fn refine_top(a: &RefineTopArgs) -> Result<()> {
             bar.set_position(done as u64)
         })?;
     bar.finish_and_clear();
-    write_atomically(&out, &tables.to_json())?;
+    super::write_out(&out, a.force, &[&a.base], tables.to_json().as_bytes())?;
     let r = tables
         .table(a.convention)
         .top_refinement
@@ -390,14 +399,6 @@ fn out_file(out: Option<&Path>) -> Result<PathBuf> {
     std::fs::create_dir_all(&out_dir)
         .with_context(|| format!("cannot create {}", out_dir.display()))?;
     Ok(out_dir.join(SHIPPED_FILE_NAME))
-}
-
-/// Write to a temporary file beside `path`, then rename: a crash never leaves half a table.
-fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))?;
-    Ok(())
 }
 
 fn check(a: &CheckArgs) -> Result<()> {

@@ -11,7 +11,8 @@ use crate::demo::{self, DemoOptions};
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Seed the demo lab at PATH (replacing it) and exit without opening the app.
+    /// Seed the demo lab at PATH and exit without opening the app. An earlier demo lab at PATH
+    /// is replaced; any other file there is backed up to PATH.<time>.bak first.
     #[arg(long, value_name = "PATH")]
     pub seed_only: Option<PathBuf>,
     /// Where to put the demo lab (default: <data dir>/demo/demo-lab.sqlite; never the real lab).
@@ -27,6 +28,7 @@ pub struct DemoArgs {
 
 /// `tintlab` alone: the app on the lab database.
 pub fn run_lab(ctx: &Context) -> Result<()> {
+    crate::tui::require_terminal()?;
     let session = crate::tui::open_session(&ctx.db)?;
     crate::tui::run(session)
 }
@@ -41,7 +43,12 @@ pub fn run_demo(args: &DemoArgs, ctx: &Context) -> Result<()> {
         refuse_real_lab(path, ctx)?;
         let s = demo::seed(path, &data, &opts)?;
         return emit(args.json, &s, || {
-            format!(
+            let kept = s
+                .backup
+                .as_ref()
+                .map(|b| format!("the file that was there is kept as {}\n", b.display()))
+                .unwrap_or_default();
+            kept + &format!(
                 "demo lab seeded at {} in {:.2} s: {} materials, {} lots, {} containers, {} weighings, {} targets, {} recipes, plan #{} with {} steps",
                 s.db.display(),
                 s.seconds,
@@ -58,6 +65,7 @@ pub fn run_demo(args: &DemoArgs, ctx: &Context) -> Result<()> {
     }
     let path = args.at.clone().unwrap_or_else(demo::default_demo_db);
     refuse_real_lab(&path, ctx)?;
+    crate::tui::require_terminal()?;
     demo::seed(&path, &data, &opts).context("cannot seed the demo lab")?;
     let mut session = crate::tui::open_session(&path)?;
     let link = crate::tui::worker::BalanceLink::simulated()?;

@@ -41,6 +41,8 @@ pub const PART_MASS_G: f64 = 150.0;
 #[derive(Debug, Clone, Serialize)]
 pub struct DemoSummary {
     pub db: PathBuf,
+    /// Where the file that was at `db` went, when it was not a demo lab (never lost).
+    pub backup: Option<PathBuf>,
     pub materials: usize,
     pub lots: usize,
     pub containers: usize,
@@ -92,12 +94,54 @@ fn remove_old(path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Seed a fresh demo lab at `db` (an existing file there is replaced).
+/// Whether `path` holds a demo lab (one with the demo plan): only such a file is replaced
+/// without a backup.
+fn is_demo_lab(path: &Path) -> bool {
+    Store::open_read_only(path)
+        .and_then(|s| s.plans())
+        .is_ok_and(|plans| plans.iter().any(|p| p.name == DEMO_PLAN))
+}
+
+/// Keep whatever is at `db` unless it is an earlier demo lab: a lab is copied with SQLite's
+/// online backup (its write-ahead log included), any other file moved aside, both to
+/// `<name>.<time>.bak` beside it. Returns the backup's path.
+fn keep_existing(db: &Path) -> Result<Option<PathBuf>> {
+    if std::fs::symlink_metadata(db).is_err() || is_demo_lab(db) {
+        return Ok(None);
+    }
+    let stamp = chrono::Utc::now().format("%Y%m%dT%H%M%S%.3fZ").to_string();
+    if let Ok(lab) = Store::open_read_only(db) {
+        let name = db
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let dest = db.with_file_name(format!("{name}.{stamp}.bak"));
+        lab.backup(&dest).with_context(|| {
+            format!(
+                "cannot back up {} before seeding the demo lab there",
+                db.display()
+            )
+        })?;
+        return Ok(Some(dest));
+    }
+    Ok(tintlab_files::back_up_existing(db, &stamp)?)
+}
+
+/// Seed a fresh demo lab at `db`. An earlier demo lab there is replaced; any other file is
+/// backed up first ([`DemoSummary::backup`]).
 pub fn seed(db: &Path, data_dir: &Path, opts: &DemoOptions) -> Result<DemoSummary> {
     let t0 = Instant::now();
+    tintlab_store::location::sqlite_file(db)?;
+    if db.is_dir() {
+        anyhow::bail!(
+            "{} is a folder; give the demo lab a file path",
+            db.display()
+        );
+    }
     if let Some(dir) = db.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
+    let backup = keep_existing(db)?;
     remove_old(db)?;
     let mut store =
         Store::open(db).with_context(|| format!("cannot create the demo lab {}", db.display()))?;
@@ -250,6 +294,7 @@ pub fn seed(db: &Path, data_dir: &Path, opts: &DemoOptions) -> Result<DemoSummar
 
     Ok(DemoSummary {
         db: db.to_path_buf(),
+        backup,
         materials: store.materials()?.len(),
         lots: store.lots()?.len(),
         containers: store.containers()?.len(),

@@ -49,6 +49,18 @@ pub fn load_keymap() -> Result<KeyMap> {
     }
 }
 
+/// The app draws on a terminal and reads its keys: refuse, before any file is opened or
+/// created, when standard input or output is not one (a pipe, a file, a cron job).
+pub fn require_terminal() -> Result<()> {
+    use std::io::IsTerminal;
+    if std::io::stdin().is_terminal() && std::io::stdout().is_terminal() {
+        return Ok(());
+    }
+    anyhow::bail!(
+        "the tintlab app needs a terminal (standard input and output are not one); run it in a terminal, or use a command such as `tintlab stock list` (see `tintlab --help`)"
+    )
+}
+
 /// Open a session on `db` (the caller decides whether a simulated balance is attached).
 pub fn open_session(db: &Path) -> Result<Session> {
     let store = tintlab_store::Store::open(db)
@@ -72,6 +84,11 @@ pub fn run(mut session: Session) -> Result<()> {
     let ui_thread = std::thread::current().id();
     std::panic::set_hook(Box::new(move |info| {
         if std::thread::current().id() == ui_thread {
+            // Mouse capture is ours, not ratatui's: undo it before its hook restores the rest.
+            let _ = ratatui::crossterm::execute!(
+                std::io::stdout(),
+                ratatui::crossterm::event::DisableMouseCapture
+            );
             restore_hook(info);
         } else {
             tracing::error!("worker thread panicked: {info}");

@@ -3,7 +3,6 @@
 //! saved as an 8-bit sRGB PNG whose pHYs chunk carries the real size (pixels per metre of the
 //! slab), so any viewer that reads it can measure in mm.
 
-use std::io::BufWriter;
 use std::path::Path;
 
 use crate::preview::EdgePreview;
@@ -158,14 +157,19 @@ fn draw_text(r: &mut Raster, x0: usize, y0: usize, k: usize, s: &str) {
 /// Save as an 8-bit sRGB PNG; pHYs = the slab's pixels per metre; the title and the scale as
 /// text chunks.
 pub fn write_png(r: &Raster, path: &Path, title: &str) -> Result<()> {
-    let io = |e: std::io::Error| {
+    let bytes = encode_png(r, title)?;
+    std::fs::write(path, bytes).map_err(|e| {
         EditError::Invalid(format!(
             "cannot write the preview to {}: {e}",
             path.display()
         ))
-    };
-    let file = std::fs::File::create(path).map_err(io)?;
-    let mut enc = png::Encoder::new(BufWriter::new(file), r.width_px as u32, r.height_px as u32);
+    })
+}
+
+/// The PNG file [`write_png`] writes, in memory (for writers that place it themselves).
+pub fn encode_png(r: &Raster, title: &str) -> Result<Vec<u8>> {
+    let mut out = Vec::new();
+    let mut enc = png::Encoder::new(&mut out, r.width_px as u32, r.height_px as u32);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.set_source_srgb(png::SrgbRenderingIntent::Perceptual);
@@ -175,12 +179,7 @@ pub fn write_png(r: &Raster, path: &Path, title: &str) -> Result<()> {
         yppu: ppm,
         unit: png::Unit::Meter,
     }));
-    let err = |e: png::EncodingError| {
-        EditError::Invalid(format!(
-            "cannot write the preview to {}: {e}",
-            path.display()
-        ))
-    };
+    let err = |e: png::EncodingError| EditError::Invalid(format!("cannot encode the preview: {e}"));
     enc.add_text_chunk("Title".into(), title.into())
         .map_err(err)?;
     enc.add_text_chunk(
@@ -194,7 +193,8 @@ pub fn write_png(r: &Raster, path: &Path, title: &str) -> Result<()> {
     let mut w = enc.write_header().map_err(err)?;
     let bytes: Vec<u8> = r.pixels.iter().flatten().copied().collect();
     w.write_image_data(&bytes).map_err(err)?;
-    w.finish().map_err(err)
+    w.finish().map_err(err)?;
+    Ok(out)
 }
 
 #[cfg(test)]

@@ -118,12 +118,19 @@ impl Database {
     }
 
     pub fn write(&self, path: &Path) -> Result<()> {
-        self.validate()?;
-        let text = serde_json::to_string(self).map_err(|e| FitError::Invalid(e.to_string()))?;
-        std::fs::write(path, text + "\n").map_err(|e| FitError::File {
+        let text = self.to_json()?;
+        std::fs::write(path, text).map_err(|e| FitError::File {
             path: path.display().to_string(),
             message: e.to_string(),
         })
+    }
+
+    /// Validate, then the file's text (one JSON document and a newline), for writers that put
+    /// it somewhere themselves (the CLI's atomic `--out`).
+    pub fn to_json(&self) -> Result<String> {
+        self.validate()?;
+        let text = serde_json::to_string(self).map_err(|e| FitError::Invalid(e.to_string()))?;
+        Ok(text + "\n")
     }
 
     /// Every pigment named in any sample (sorted; never `base`).

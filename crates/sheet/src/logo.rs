@@ -6,6 +6,24 @@ use std::path::Path;
 
 use printpdf::{RawImage, RawImageData, RawImageFormat};
 
+/// The largest logo file read, bytes.
+pub const MAX_LOGO_FILE_BYTES: u64 = 16 * 1024 * 1024;
+/// The most pixels a logo may have (width x height), checked from the file's header before
+/// anything is decoded: 16 megapixels is far more than a logo printed a few cm wide needs.
+pub const MAX_LOGO_PIXELS: u64 = 16_000_000;
+/// The widest or highest logo, pixels.
+pub const MAX_LOGO_SIDE_PX: u64 = 16_384;
+
+/// Refuse a logo whose header claims more pixels than the limits, before decoding it.
+fn check_logo_size(width: u64, height: u64) -> Result<(), String> {
+    if width > MAX_LOGO_SIDE_PX || height > MAX_LOGO_SIDE_PX || width * height > MAX_LOGO_PIXELS {
+        return Err(format!(
+            "the image claims {width} x {height} pixels, over tintlab's logo limit of {MAX_LOGO_PIXELS} pixels ({MAX_LOGO_SIDE_PX} per side); scale the logo down (a few hundred pixels high prints sharp)"
+        ));
+    }
+    Ok(())
+}
+
 /// A decoded logo.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogoImage {
@@ -39,8 +57,8 @@ impl LogoImage {
     /// Read a PNG or JPEG (chosen by the file's signature, not its name). The error says what
     /// is wrong with the file; the template loader adds the template file and line.
     pub fn read(path: &Path) -> Result<LogoImage, String> {
-        let bytes =
-            std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+        let bytes = tintlab_files::read_limited(path, MAX_LOGO_FILE_BYTES, "a logo image")
+            .map_err(|e| e.to_string())?;
         LogoImage::decode(&bytes).map_err(|e| format!("{}: {e}", path.display()))
     }
 
@@ -66,6 +84,7 @@ fn decode_png(bytes: &[u8]) -> Result<LogoImage, String> {
     let mut reader = decoder
         .read_info()
         .map_err(|e| format!("not a readable PNG: {e}"))?;
+    check_logo_size(reader.info().width as u64, reader.info().height as u64)?;
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader
         .next_frame(&mut buf)
@@ -94,6 +113,13 @@ fn decode_png(bytes: &[u8]) -> Result<LogoImage, String> {
 
 fn decode_jpeg(bytes: &[u8]) -> Result<LogoImage, String> {
     let mut decoder = zune_jpeg::JpegDecoder::new(bytes);
+    decoder
+        .decode_headers()
+        .map_err(|e| format!("not a readable JPEG: {e:?}"))?;
+    let (w, h) = decoder
+        .dimensions()
+        .ok_or_else(|| "not a readable JPEG: no header".to_string())?;
+    check_logo_size(w as u64, h as u64)?;
     let pixels = decoder
         .decode()
         .map_err(|e| format!("not a readable JPEG: {e:?}"))?;

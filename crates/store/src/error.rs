@@ -77,6 +77,22 @@ pub enum StoreError {
         path: String,
         source: std::io::Error,
     },
+    #[error("--db {location}: this build stores labs in SQLite files only, and {scheme}:// names a database server (PostgreSQL is not available yet); give the path of a lab file, e.g. --db lab.sqlite")]
+    UnsupportedLocation { location: String, scheme: String },
+    #[error("no lab database at {path}; create it with `tintlab db init` (or choose another with --db PATH)")]
+    NoLab { path: String },
+    #[error("{path} is not a tintlab lab ({why}); give the path of a lab, or create a new one with `tintlab --db NEW.sqlite db init`")]
+    NotALab { path: String, why: String },
+    #[error("the lab {path} has schema version {found}, older than this tintlab's {latest}; upgrade it with `tintlab --db {path} db init` (a backup is written first)")]
+    Outdated {
+        path: String,
+        found: usize,
+        latest: usize,
+    },
+    #[error("cannot write to the lab {path}: the file or its folder is read-only; fix the permissions, or use a command that only reads")]
+    ReadOnly { path: String },
+    #[error(transparent)]
+    Files(#[from] tintlab_files::FileError),
     #[error("stored JSON is unreadable: {0}")]
     Json(#[from] serde_json::Error),
     #[error("database error: {0}")]

@@ -13,6 +13,7 @@ pub mod check;
 pub mod csv_io;
 pub mod domain;
 pub mod error;
+pub mod location;
 pub mod mass;
 pub mod open;
 pub mod pigment_sets;
@@ -35,7 +36,8 @@ pub use csv_io::ImportSummary;
 pub use decisions::{BenchDecision, DecisionId, DecisionKind, NewDecision};
 pub use domain::*;
 pub use error::{Result, StoreError};
-pub use open::{OpenReport, MIGRATIONS};
+pub use location::Location;
+pub use open::{OpenMode, OpenReport, MIGRATIONS};
 pub use pigment_sets::{PigmentSetId, PigmentSetInfo, StoredPigmentSet, TargetId};
 pub use replicas::{FittingSample, FittingSamples, NewReplica, Replica};
 
@@ -48,10 +50,25 @@ pub struct Store {
 
 impl Store {
     /// Open or create the database at `path`, migrating it to the latest schema (with a backup
-    /// first when an existing file is behind).
+    /// first when an existing file is behind). Only `db init` and the demo do this; a file that
+    /// is some other SQLite database is refused.
     pub fn open(path: impl AsRef<Path>) -> Result<Store> {
+        Store::open_with(path, OpenMode::CreateOrUpgrade)
+    }
+
+    /// Open an existing lab, up to date, for reading and writing (never created or migrated).
+    pub fn open_existing(path: impl AsRef<Path>) -> Result<Store> {
+        Store::open_with(path, OpenMode::Existing)
+    }
+
+    /// Open an existing lab read-only: nothing in the file changes, not even its journal mode.
+    pub fn open_read_only(path: impl AsRef<Path>) -> Result<Store> {
+        Store::open_with(path, OpenMode::ReadOnly)
+    }
+
+    pub fn open_with(path: impl AsRef<Path>, mode: OpenMode) -> Result<Store> {
         let path = path.as_ref();
-        let (conn, report) = open::open(path)?;
+        let (conn, report) = open::open_with(path, mode)?;
         Ok(Store {
             conn,
             path: path.to_path_buf(),
@@ -85,12 +102,15 @@ impl Store {
     /// Run `f` in one write transaction, taken at once (`BEGIN IMMEDIATE`) so that what `f` reads
     /// cannot change before it writes. Any error rolls everything back.
     fn write<T>(&mut self, f: impl FnOnce(&Transaction<'_>) -> Result<T>) -> Result<T> {
-        let tx = self
-            .conn
-            .transaction_with_behavior(TransactionBehavior::Immediate)?;
-        let out = f(&tx)?;
-        tx.commit()?;
-        Ok(out)
+        let path = &self.path;
+        let conn = &mut self.conn;
+        let result = (|| {
+            let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+            let out = f(&tx)?;
+            tx.commit()?;
+            Ok(out)
+        })();
+        result.map_err(|e| open::name_read_only(e, path))
     }
 }
 
