@@ -73,8 +73,8 @@ pub struct PortArgs {
     /// The balance's protocol; `auto` probes each one.
     #[arg(long, value_enum, default_value = "auto")]
     pub protocol: ProtocolChoice,
-    /// Baud rate (default: the brand's usual one).
-    #[arg(long, value_name = "N")]
+    /// Baud rate, one of the standard rates 300 ... 230400 (default: the brand's usual one).
+    #[arg(long, value_name = "N", value_parser = parse_baud)]
     pub baud: Option<u32>,
     /// Data bits: 7 or 8.
     #[arg(long, value_name = "BITS", value_parser = |s: &str| parse_data_bits(s.chars().next().unwrap_or(' ')))]
@@ -193,6 +193,28 @@ pub fn run(args: &BalanceArgs, _ctx: &Context) -> Result<()> {
         BalanceCommand::Identify(a) => identify(a),
         BalanceCommand::List(a) => list(a),
         BalanceCommand::Simulate(a) => simulate(a),
+    }
+}
+
+/// The serial rates balances use; anything else (0, a typo) is refused before the port opens.
+const BAUD_RATES: [u32; 11] = [
+    300, 600, 1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400,
+];
+
+fn parse_baud(s: &str) -> Result<u32, String> {
+    let list = || {
+        BAUD_RATES
+            .iter()
+            .map(|b| b.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match s.trim().parse::<u32>() {
+        Ok(b) if BAUD_RATES.contains(&b) => Ok(b),
+        _ => Err(format!(
+            "'{s}' is not a standard baud rate; use one of {} (the balance's manual or its menu shows its rate)",
+            list()
+        )),
     }
 }
 

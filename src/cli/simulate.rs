@@ -58,9 +58,12 @@ pub struct CaptureArgs {
     /// The pigment set JSON the recipe's coefficients come from.
     #[arg(long, value_name = "SET.json")]
     pub pigments: Option<PathBuf>,
-    /// The capture folder to write (created).
+    /// The capture folder to write (created; an existing folder must be empty).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Write into --out even when it already holds files (they are replaced).
+    #[arg(long)]
+    pub force: bool,
     /// Camera noise scale: 0 = noiseless, 1 = the simulated camera's shot and read noise.
     #[arg(long, default_value_t = 1.0)]
     pub noise: f64,
@@ -136,6 +139,21 @@ struct CaptureOut {
 }
 
 fn capture(a: &CaptureArgs) -> Result<()> {
+    if a.out.exists() {
+        let empty = std::fs::read_dir(&a.out).is_ok_and(|mut d| d.next().is_none());
+        if !a.out.is_dir() {
+            bail!(
+                "--out {} is a file; give a folder for the capture",
+                a.out.display()
+            );
+        }
+        if !empty && !a.force {
+            bail!(
+                "--out {} already holds files; pass --force to write the capture over them, or give a new folder",
+                a.out.display()
+            );
+        }
+    }
     let (w, h) = a
         .size
         .split_once(['x', 'X'])

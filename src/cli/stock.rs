@@ -72,6 +72,9 @@ pub enum StockCommand {
         /// Lots CSV to write.
         #[arg(long, value_name = "PATH")]
         lots: Option<PathBuf>,
+        /// Replace the CSV files if they exist.
+        #[arg(long)]
+        force: bool,
     },
     /// Read lots and/or containers from CSV (lots first). All or nothing; unchanged rows are skipped.
     Import {
@@ -444,22 +447,30 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
                 )
             })
         }
-        StockCommand::Export { containers, lots } => {
+        StockCommand::Export {
+            containers,
+            lots,
+            force,
+        } => {
             if containers.is_none() && lots.is_none() {
                 bail!("nothing to export: give --containers PATH and/or --lots PATH");
             }
             let store = open_read_only(&ctx.db)?;
             let mut lines = vec![];
+            if lots.is_some() && lots == containers {
+                bail!("--lots and --containers are the same file; give two paths");
+            }
+            let db = [ctx.db.as_path()];
             if let Some(p) = lots {
-                let f = std::fs::File::create(p)
-                    .with_context(|| format!("cannot write {}", p.display()))?;
-                store.export_lots(std::io::BufWriter::new(f))?;
+                let mut csv = Vec::new();
+                store.export_lots(&mut csv)?;
+                super::write_out(p, *force, &db, &csv)?;
                 lines.push(format!("lots written to {}", p.display()));
             }
             if let Some(p) = containers {
-                let f = std::fs::File::create(p)
-                    .with_context(|| format!("cannot write {}", p.display()))?;
-                store.export_containers(std::io::BufWriter::new(f))?;
+                let mut csv = Vec::new();
+                store.export_containers(&mut csv)?;
+                super::write_out(p, *force, &db, &csv)?;
                 lines.push(format!("containers written to {}", p.display()));
             }
             println!("{}", lines.join("\n"));

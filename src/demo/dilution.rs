@@ -86,13 +86,11 @@ pub fn write_compact(db: &Database, path: &Path) -> Result<()> {
     let text = serde_json::to_string(&v)?;
     // Round-trips through the reader, so a file that would not load is never written.
     Database::from_json_str(&text).context("the rounded database does not read back")?;
-    let file =
-        std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut gz = flate2::write::GzEncoder::new(file, flate2::Compression::best());
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
     gz.write_all(text.as_bytes())?;
-    gz.finish()
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    let bytes = gz.finish()?;
+    // Regenerating the shipped file is this function's job: it replaces it (atomically).
+    crate::cli::write_out(path, true, &[], &bytes)
 }
 
 /// Read a gzip-compressed database file.

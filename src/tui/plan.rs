@@ -473,11 +473,11 @@ fn write_sheets(
     let labels = dir.join(format!("{stem}-labels.pdf"));
     let tpl = tintlab_sheet::ProtocolTemplate::builtin();
     let pdf = tintlab_sheet::render_protocol(plan, &tpl, &info)?;
-    std::fs::write(&protocol, pdf)
-        .with_context(|| format!("cannot write {}", protocol.display()))?;
+    // The app's own sheets of this plan: printing again replaces them (atomically).
+    crate::cli::write_out(&protocol, true, &[], &pdf)?;
     let ltpl = tintlab_sheet::LabelTemplate::builtin(tintlab_sheet::Paper::A4);
     let pdf = tintlab_sheet::render_labels(plan, &ltpl, &info)?;
-    std::fs::write(&labels, pdf).with_context(|| format!("cannot write {}", labels.display()))?;
+    crate::cli::write_out(&labels, true, &[], &pdf)?;
     Ok(Printed {
         plan: name.to_string(),
         protocol,

@@ -282,6 +282,9 @@ impl SimulatedBalance {
                 NEXT_LINK.fetch_add(1, Ordering::Relaxed)
             ))
         });
+        if !owns_link {
+            check_link_path(&link)?;
+        }
         let (master, slave) = TTYPort::pair().map_err(std::io::Error::from)?;
         point_link(&link, &slave)?;
         let now = Instant::now();
@@ -352,15 +355,47 @@ impl Drop for SimulatedBalance {
     }
 }
 
-/// Point `link` at the slave's device name, atomically (rename over the old link).
+/// A given link path may be free, or hold a symlink to a pseudo-terminal (an earlier
+/// simulator's link, dangling or not); anything else there (a file, a device, a link to
+/// something else) is not the simulator's to replace.
+pub fn check_link_path(link: &Path) -> std::io::Result<()> {
+    let meta = match std::fs::symlink_metadata(link) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e),
+        Ok(m) => m,
+    };
+    let earlier_link = meta.file_type().is_symlink()
+        && std::fs::read_link(link)
+            .is_ok_and(|t| t.starts_with("/dev/pts") || t.starts_with("/dev/ttys"));
+    if earlier_link {
+        return Ok(());
+    }
+    Err(std::io::Error::new(
+        std::io::ErrorKind::AlreadyExists,
+        format!(
+            "{} already exists and is not a simulator's link to a pseudo-terminal; the simulator replaces only its own links: choose a path that does not exist",
+            link.display()
+        ),
+    ))
+}
+
+/// Point `link` at the slave's device name, atomically (rename over the old link). The new
+/// link is made under a name of its own beside `link`, so nothing else is removed.
 fn point_link(link: &Path, slave: &TTYPort) -> std::io::Result<()> {
     let target = slave
         .name()
         .ok_or_else(|| std::io::Error::other("the pseudo-terminal has no name"))?;
-    let tmp = link.with_extension("new");
-    let _ = std::fs::remove_file(&tmp);
+    let mut name = link.file_name().unwrap_or_default().to_os_string();
+    name.push(format!(
+        ".tintlab-link-{}-{}",
+        std::process::id(),
+        NEXT_LINK.fetch_add(1, Ordering::Relaxed)
+    ));
+    let tmp = link.with_file_name(name);
     std::os::unix::fs::symlink(&target, &tmp)?;
-    std::fs::rename(&tmp, link)
+    std::fs::rename(&tmp, link).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
 }
 
 fn active(until: &mut Option<Instant>, now: Instant) -> bool {
