@@ -238,9 +238,7 @@ pub(crate) fn parse_thickness(s: &str) -> Result<Option<f64>> {
     let d: f64 = t
         .parse()
         .with_context(|| format!("thickness '{s}': give mm (e.g. 10) or inf for semi-infinite"))?;
-    if !(d.is_finite() && d > 0.0) {
-        bail!("thickness {s} mm: the thickness must be > 0 mm (or inf for semi-infinite)");
-    }
+    tintlab_model::check_thickness_mm(d).map_err(anyhow::Error::msg)?;
     Ok(Some(d))
 }
 

@@ -119,9 +119,10 @@ pub fn model() -> Result<Box<dyn ForwardModel>> {
 /// The forward model chosen by `--profile-model` and `--fibre-mm`.
 pub fn model_from(a: &ModelArgs) -> Result<Box<dyn ForwardModel>> {
     let fibre_mm = a.fibre_mm.unwrap_or(DEFAULT_FIBRE_DIAMETER_MM);
-    if !(fibre_mm.is_finite() && fibre_mm >= 0.0) {
+    let max = tintlab_measure::manifest::MAX_FIBRE_DIAMETER_MM;
+    if !(fibre_mm.is_finite() && (0.0..=max).contains(&fibre_mm)) {
         anyhow::bail!(
-            "--fibre-mm {}: give the fibre diameter in mm (the device's is {DEFAULT_FIBRE_DIAMETER_MM}), or 0 for a pencil beam",
+            "--fibre-mm {}: give the fibre diameter in mm, at most {max} mm (the device's is {DEFAULT_FIBRE_DIAMETER_MM}), or 0 for a pencil beam",
             fibre_mm
         );
     }

@@ -67,11 +67,7 @@ impl SlabBand {
             )));
         }
         if let Some(d) = self.thickness_mm {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(FitError::Invalid(format!(
-                    "thickness {d} mm must be > 0 (or null for semi-infinite)"
-                )));
-            }
+            tintlab_model::check_thickness_mm(d).map_err(FitError::Invalid)?;
         }
         Ok(())
     }

@@ -138,11 +138,8 @@ pub fn check_inputs(target: &Measurement, set: &PigmentSet, opts: &RecipeOptions
         )));
     }
     if let Some(d) = opts.thickness_mm {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(FitError::Invalid(format!(
-                "thickness {d} mm: the part's thickness must be > 0 mm"
-            )));
-        }
+        tintlab_model::check_thickness_mm(d)
+            .map_err(|e| FitError::Invalid(format!("the part's {e}")))?;
     }
     if let Some(m) = opts.max_total_fraction {
         if !(m.is_finite() && m > 0.0 && m <= 1.0) {

@@ -85,7 +85,7 @@ fn load_source(
 ) -> Result<Loaded> {
     match src {
         ImageSource::Exr(f) => {
-            let path = m.resolve(f);
+            let path = m.resolve(f)?;
             Ok(Loaded {
                 image: read_exr(&path)?,
                 files: vec![path],
@@ -96,7 +96,7 @@ fn load_source(
             let mut loaded = Vec::with_capacity(frames.len());
             let mut files = Vec::new();
             for f in frames {
-                let path = m.resolve(&f.file);
+                let path = m.resolve(&f.file)?;
                 loaded.push((read_frame(&path)?, f.exposure_s));
                 files.push(path);
             }

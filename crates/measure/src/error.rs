@@ -21,6 +21,9 @@ pub enum MeasureError {
     Invalid(String),
     #[error(transparent)]
     Optics(#[from] tintlab_optics::OpticsError),
+    /// A file refused before it was read (not a regular file, over a size limit).
+    #[error(transparent)]
+    Files(#[from] tintlab_files::FileError),
 }
 
 pub type Result<T, E = MeasureError> = std::result::Result<T, E>;
@@ -47,7 +50,8 @@ impl MeasureError {
     }
 }
 
-/// Read a whole file, naming it in the error.
+/// Read a whole text file, naming it in the error; a FIFO, device or a file over
+/// [`crate::limits::MAX_TEXT_FILE_BYTES`] is refused before it is opened.
 pub fn read_to_string(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| MeasureError::io(path, e))
+    crate::limits::read_text(path)
 }

@@ -128,6 +128,37 @@ impl Image {
 /// Read the luminance of an OpenEXR file: its channel `Y` (or `L`), or its only channel.
 pub fn read_exr(path: &Path) -> Result<Image> {
     use exr::prelude::{read_first_flat_layer_from_file, FlatSamples};
+    crate::limits::check_image_file(path)?;
+    // The header alone first: its sizes are checked before any pixel memory is allocated.
+    let meta = exr::meta::MetaData::read_from_file(path, false).map_err(|e| match e {
+        exr::error::Error::Io(io) => MeasureError::io(path, io),
+        other => MeasureError::file(
+            path,
+            format!("not a readable OpenEXR image ({other}); export the HDR capture as OpenEXR"),
+        ),
+    })?;
+    let mut total_px = 0u64;
+    for header in &meta.headers {
+        let size = header.layer_size;
+        crate::limits::check_image_size(path, size.width() as u64, size.height() as u64)?;
+        let channels = header.channels.list.len();
+        if channels > crate::limits::MAX_EXR_CHANNELS {
+            return Err(MeasureError::file(
+                path,
+                format!(
+                    "has {channels} channels, over tintlab's limit of {} channels per OpenEXR image; save the luminance (Y) channel alone",
+                    crate::limits::MAX_EXR_CHANNELS
+                ),
+            ));
+        }
+        total_px += (size.width() * size.height()) as u64 * channels as u64;
+    }
+    if total_px > crate::limits::MAX_IMAGE_PIXELS * crate::limits::MAX_EXR_CHANNELS as u64 {
+        return Err(MeasureError::file(
+            path,
+            "its layers and channels together exceed tintlab's image limit; save one layer with the luminance (Y) channel",
+        ));
+    }
     let image = read_first_flat_layer_from_file(path).map_err(|e| match e {
         exr::error::Error::Io(io) => MeasureError::io(path, io),
         other => MeasureError::file(
@@ -227,6 +258,7 @@ pub(crate) fn extension(path: &Path) -> String {
 }
 
 fn read_png16(path: &Path) -> Result<Frame> {
+    crate::limits::check_image_file(path)?;
     let file = std::fs::File::open(path).map_err(|e| MeasureError::io(path, e))?;
     let bad = |m: String| MeasureError::file(path, m);
     let mut decoder = png::Decoder::new(std::io::BufReader::new(file));
@@ -236,6 +268,7 @@ fn read_png16(path: &Path) -> Result<Frame> {
         .map_err(|e| bad(format!("not a readable PNG ({e})")))?;
     let info = reader.info();
     let (w, h) = (info.width as usize, info.height as usize);
+    crate::limits::check_image_size(path, w as u64, h as u64)?;
     if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
         return Err(bad(format!(
             "is a {:?} {:?}-bit PNG; camera frames must be 16-bit greyscale (save the RAW frames as 16-bit grey PNG or TIFF)",
@@ -280,6 +313,7 @@ fn write_png16(path: &Path, frame: &Frame) -> Result<()> {
 
 fn read_tiff16(path: &Path) -> Result<Frame> {
     use tiff::decoder::{Decoder, DecodingResult};
+    crate::limits::check_image_file(path)?;
     let file = std::fs::File::open(path).map_err(|e| MeasureError::io(path, e))?;
     let bad = |m: String| MeasureError::file(path, m);
     let mut dec = Decoder::new(std::io::BufReader::new(file))
@@ -287,6 +321,7 @@ fn read_tiff16(path: &Path) -> Result<Frame> {
     let (w, h) = dec
         .dimensions()
         .map_err(|e| bad(format!("TIFF has no readable size ({e})")))?;
+    crate::limits::check_image_size(path, w as u64, h as u64)?;
     let ct = dec
         .colortype()
         .map_err(|e| bad(format!("TIFF colour type unreadable ({e})")))?;

@@ -16,6 +16,7 @@ pub mod fit_range;
 pub mod hdr;
 pub mod image;
 pub mod import;
+pub mod limits;
 pub mod manifest;
 pub mod measurement;
 pub mod plain;

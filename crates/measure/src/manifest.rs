@@ -215,8 +215,29 @@ impl ValidManifest {
             .map(Path::to_path_buf)
             .unwrap_or_default()
     }
-    pub fn resolve(&self, file: &str) -> PathBuf {
-        self.dir().join(file)
+    /// The path of an image the manifest names. Names are relative to the capture folder and
+    /// may not leave it: no absolute paths or `..` (refused when the manifest is validated), and
+    /// no symlinks pointing outside the folder (refused here, when the file is opened).
+    pub fn resolve(&self, file: &str) -> Result<PathBuf> {
+        let dir = self.dir();
+        let path = dir.join(file);
+        let base = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir.as_path()
+        };
+        if let (Ok(real), Ok(real_dir)) = (path.canonicalize(), base.canonicalize()) {
+            if !real.starts_with(&real_dir) {
+                return Err(MeasureError::file(
+                    &self.path,
+                    format!(
+                        "image \"{file}\" leads outside the capture folder (to {}); a capture names only files inside its own folder: copy the image into it",
+                        real.display()
+                    ),
+                ));
+            }
+        }
+        Ok(path)
     }
 }
 
@@ -375,6 +396,21 @@ impl CaptureManifest {
         for (b, src) in &calibration_images {
             check_source(src, &format!("calibration.images.{b}"))?;
         }
+        let images: usize = bands
+            .values()
+            .flat_map(|c| [&c.profile, &c.reflectance])
+            .chain(calibration_images.values())
+            .map(|src| match src {
+                ImageSource::Exr(_) => 1,
+                ImageSource::Stack { frames } => frames.len(),
+            })
+            .sum();
+        if images > crate::limits::MAX_IMAGES_PER_CAPTURE {
+            return Err(inv(format!(
+                "the manifest names {images} images, over tintlab's limit of {} images per capture",
+                crate::limits::MAX_IMAGES_PER_CAPTURE
+            )));
+        }
         Ok(ValidManifest {
             path: path.to_path_buf(),
             thickness_mm,
@@ -394,7 +430,33 @@ impl CaptureManifest {
     }
 }
 
+/// An image name must stay inside the capture folder: relative, without `..`.
+fn check_name(file: &str, at: &str) -> Result<()> {
+    use std::path::Component;
+    let p = Path::new(file);
+    let escapes = p.components().any(|c| {
+        matches!(
+            c,
+            Component::ParentDir | Component::RootDir | Component::Prefix(_)
+        )
+    });
+    if escapes {
+        return Err(MeasureError::Invalid(format!(
+            "{at}: image \"{file}\" is not inside the capture folder; name images relative to the folder, without .. or a leading /"
+        )));
+    }
+    Ok(())
+}
+
 fn check_source(src: &ImageSource, at: &str) -> Result<()> {
+    match src {
+        ImageSource::Exr(f) => check_name(f, at)?,
+        ImageSource::Stack { frames } => {
+            for f in frames {
+                check_name(&f.file, at)?;
+            }
+        }
+    }
     match src {
         ImageSource::Exr(f) if f.trim().is_empty() => Err(MeasureError::Invalid(format!(
             "{at}: empty image file name"

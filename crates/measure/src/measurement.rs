@@ -106,6 +106,7 @@ impl Profile {
                 self.value.len()
             )));
         }
+        crate::limits::check_profile_points(self.r_mm.len(), "the profile")?;
         if self.is_empty() {
             return Err(MeasureError::Invalid(
                 "profile is empty; a measurement needs the radial profile (r_mm, value) of every band".into(),
@@ -406,11 +407,8 @@ impl Measurement {
             ));
         }
         if let Some(d) = self.thickness_mm {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(MeasureError::Invalid(format!(
-                    "thickness_mm = {d}; the thickness must be a positive number of mm (or null for semi-infinite)"
-                )));
-            }
+            tintlab_model::check_thickness_mm(d)
+                .map_err(|e| MeasureError::Invalid(format!("thickness_mm: {e}")))?;
         }
         if !(self.eta.is_finite() && (1.0..3.0).contains(&self.eta)) {
             return Err(MeasureError::Invalid(format!(
@@ -440,9 +438,9 @@ impl Measurement {
             )));
         }
         for (band, b) in &self.bands {
-            if !(b.reflectance.is_finite() && b.reflectance >= 0.0 && b.reflectance <= 2.0) {
+            if !(b.reflectance.is_finite() && (0.0..=MAX_REFLECTANCE).contains(&b.reflectance)) {
                 return Err(MeasureError::Invalid(format!(
-                    "band {band}: reflectance = {}; expected a fraction (0.61, not 61 %) between 0 and 1",
+                    "band {band}: reflectance = {}; expected a fraction (0.61, not 61 %) between 0 and {MAX_REFLECTANCE} (a white, thick sample reads slightly above 1 against the grey standard)",
                     b.reflectance
                 )));
             }
@@ -471,6 +469,11 @@ impl Measurement {
         std::fs::write(path, self.to_json_string() + "\n").map_err(|e| MeasureError::io(path, e))
     }
 }
+
+/// The largest reflectance a Measurement may record: relative to the calibration target, a
+/// white and thick translucent sample reads a few percent above 1; twice the standard is no
+/// measurement.
+pub const MAX_REFLECTANCE: f64 = 2.0;
 
 pub(crate) fn band_list() -> String {
     BANDS

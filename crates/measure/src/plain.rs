@@ -23,10 +23,12 @@ use crate::measurement::{
     SourceFile, DEFAULT_ETA, FORMAT_VERSION,
 };
 
-/// `# key = value` (or `# key: value`) comment lines.
-fn metadata(text: &str) -> BTreeMap<String, String> {
+/// `# key = value` (or `# key: value`) comment lines; a key given twice is refused (which of
+/// the two was meant cannot be known).
+fn metadata(text: &str) -> Result<BTreeMap<String, String>> {
     let mut out = BTreeMap::new();
-    for line in text.lines() {
+    let mut first_line = BTreeMap::new();
+    for (n, line) in text.lines().enumerate() {
         let Some(rest) = line.trim_start().strip_prefix('#') else {
             continue;
         };
@@ -34,11 +36,18 @@ fn metadata(text: &str) -> BTreeMap<String, String> {
         if let Some(i) = split {
             let (k, v) = (rest[..i].trim(), rest[i + 1..].trim());
             if !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-                out.insert(k.to_ascii_lowercase(), v.to_string());
+                let key = k.to_ascii_lowercase();
+                if let Some(first) = first_line.insert(key.clone(), n + 1) {
+                    return Err(MeasureError::Invalid(format!(
+                        "line {}: '# {key}' is given twice (first on line {first}); keep the one that is right and delete the other",
+                        n + 1
+                    )));
+                }
+                out.insert(key, v.to_string());
             }
         }
     }
-    out
+    Ok(out)
 }
 
 fn csv_reader(text: &str) -> csv::Reader<&[u8]> {
@@ -156,7 +165,7 @@ pub fn parse_profile_csv(text: &str) -> Result<ProfileCsv> {
         profiles.insert(*b, p);
     }
     Ok(ProfileCsv {
-        metadata: metadata(text),
+        metadata: metadata(text)?,
         profiles,
         reflectance,
     })
@@ -171,10 +180,13 @@ pub struct ReflectanceFile {
     pub from_spectrum: bool,
 }
 
+/// The largest reflectance a side file may give (a white sample reads slightly above 1).
+pub const SIDE_FILE_MAX_REFLECTANCE: f64 = 1.5;
+
 /// Parse a reflectance file: `band,reflectance` rows or a `wavelength_nm,reflectance` spectrum
 /// (never panics, whatever the input).
 pub fn parse_reflectance_csv(text: &str, bands: &BandSet) -> Result<ReflectanceFile> {
-    let meta = metadata(text);
+    let meta = metadata(text)?;
     let convention = match meta.get("reflectance_convention") {
         Some(c) => ReflectanceConvention::parse(c)?,
         None => ReflectanceConvention::NormalDiffuseSce,
@@ -207,9 +219,9 @@ pub fn parse_reflectance_csv(text: &str, bands: &BandSet) -> Result<ReflectanceF
         .map_err(|e| MeasureError::Invalid(format!("CSV is malformed: {e}")))?;
     let check = |v: f64, line: u64| -> Result<f64> {
         let v = v * scale;
-        if !(0.0..=1.5).contains(&v) {
+        if !(0.0..=SIDE_FILE_MAX_REFLECTANCE).contains(&v) {
             return Err(MeasureError::Invalid(format!(
-                "line {line}: reflectance {v} is outside 0 to 1 (use the reflectance_percent header for values in %)"
+                "line {line}: reflectance {v} is outside 0 to {SIDE_FILE_MAX_REFLECTANCE} (a fraction: 0.61, not 61; use the reflectance_percent header for values in %)"
             )));
         }
         Ok(v)

@@ -45,12 +45,9 @@ impl Recipe {
             )));
         }
         if let Some(d) = self.thickness_mm {
-            if !d.is_finite() || d <= 0.0 {
-                return Err(ModelError::Invalid(format!(
-                    "recipe '{}': thickness_mm is {d}; it must be > 0 mm (or null for semi-infinite)",
-                    self.name
-                )));
-            }
+            crate::check_thickness_mm(d).map_err(|e| {
+                ModelError::Invalid(format!("recipe '{}': thickness_mm: {e}", self.name))
+            })?;
         }
         Ok(())
     }

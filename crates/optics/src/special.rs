@@ -13,12 +13,20 @@
 /// The error function.
 #[inline]
 pub fn erf(x: f64) -> f64 {
+    // puruspe asserts on NaN (its Chebyshev branch takes it for a negative argument); a NaN
+    // in is a NaN out here, never a panic.
+    if x.is_nan() {
+        return f64::NAN;
+    }
     puruspe::erf(x)
 }
 
 /// The complementary error function 1 - erf(x), accurate in the far tail (no cancellation).
 #[inline]
 pub fn erfc(x: f64) -> f64 {
+    if x.is_nan() {
+        return f64::NAN;
+    }
     puruspe::erfc(x)
 }
 
@@ -28,11 +36,23 @@ pub fn erfc(x: f64) -> f64 {
 /// below about -26.6); for x >= 0 it lies in (0, 1] and behaves like 1 / (x sqrt(pi)) for large x.
 #[inline]
 pub fn erfcx(x: f64) -> f64 {
+    if x.is_nan() {
+        return f64::NAN;
+    }
     puruspe::erfcx(x)
 }
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn nan_in_is_nan_out_never_a_panic() {
+        for f in [super::erf, super::erfc, super::erfcx] {
+            assert!(f(f64::NAN).is_nan());
+        }
+        assert_eq!(super::erfc(f64::INFINITY), 0.0);
+        assert_eq!(super::erf(f64::NEG_INFINITY), -1.0);
+    }
+
     use super::*;
 
     #[test]
