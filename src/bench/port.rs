@@ -81,13 +81,48 @@ pub fn lock(port: &str) -> Result<PortLock> {
     }
 }
 
+/// The processes that have `port` open, as "name (process N)", from /proc (Linux; empty
+/// elsewhere or when their descriptors cannot be read).
+pub fn holders(port: &str) -> Vec<String> {
+    let Ok(real) = std::fs::canonicalize(port) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let Ok(procs) = std::fs::read_dir("/proc") else {
+        return out;
+    };
+    for p in procs.flatten() {
+        let Some(pid) = p.file_name().to_str().and_then(|s| s.parse::<u32>().ok()) else {
+            continue;
+        };
+        if pid == std::process::id() {
+            continue;
+        }
+        let Ok(fds) = std::fs::read_dir(p.path().join("fd")) else {
+            continue;
+        };
+        if fds
+            .flatten()
+            .any(|fd| std::fs::read_link(fd.path()).is_ok_and(|t| t == real))
+        {
+            let name = std::fs::read_to_string(p.path().join("comm")).unwrap_or_default();
+            out.push(format!("{} (process {pid})", name.trim()));
+        }
+    }
+    out
+}
+
 /// The error of a failed open, in bench terms.
 fn open_error(port: &str, e: BalanceError) -> anyhow::Error {
     let text = e.to_string();
     if text.contains("busy") || text.contains("EBUSY") {
-        anyhow::anyhow!(
-            "the balance port {port} is busy: another program has it open (a terminal, another tintlab); close it first. ({text})"
-        )
+        let who = holders(port);
+        let who = if who.is_empty() {
+            "another program has it open (a terminal, another tintlab)".to_string()
+        } else {
+            format!("{} has it open", who.join(", "))
+        };
+        anyhow::anyhow!("the balance port {port} is busy: {who}; close it first. ({text})")
     } else if matches!(e, BalanceError::NoAnswer { .. }) {
         anyhow::anyhow!("{port} does not answer as a balance: {text}")
     } else {

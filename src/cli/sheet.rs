@@ -114,7 +114,13 @@ fn info(c: &Common) -> Result<SheetInfo> {
             .unwrap_or_else(|| "batch".into()),
     };
     let plan_date = match &c.date {
-        Some(d) => d.clone(),
+        Some(d) => chrono::NaiveDate::parse_from_str(d.trim(), "%Y-%m-%d")
+            .map(|day| day.format("%Y-%m-%d").to_string())
+            .map_err(|_| {
+                anyhow::anyhow!(
+                    "--date {d}: not a calendar date; write YYYY-MM-DD, e.g. 2026-12-21"
+                )
+            })?,
         None => std::fs::metadata(&c.plan)
             .and_then(|m| m.modified())
             .map(|t| {

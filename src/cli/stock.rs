@@ -303,7 +303,7 @@ fn percent(f: f64) -> String {
 }
 
 fn parse_source(s: &str) -> Result<Source> {
-    if let Some(rest) = s.strip_prefix("lot:") {
+    if let Some(rest) = s.strip_prefix(tintlab_store::LOT_SOURCE_PREFIX) {
         let (m, l) = rest
             .split_once(':')
             .with_context(|| format!("'{s}': a lot source is lot:MATERIAL:LOT"))?;

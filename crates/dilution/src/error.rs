@@ -17,11 +17,13 @@ pub enum PlanError {
         known: String,
     },
     #[error(
-        "recipe '{recipe}': a part of {part_mass_g} g is too small: {reason}; a part of at least {needed_part_mass_g:.1} g would work"
+        "recipe '{recipe}': a part of {part_mass_g} g is too small: {reason}; {}",
+        needed_advice(*.needed_part_mass_g)
     )]
     PartTooSmall {
         recipe: String,
         part_mass_g: f64,
+        /// The smallest part that plans, g; NaN when none up to the largest container does.
         needed_part_mass_g: f64,
         reason: String,
     },
@@ -39,4 +41,13 @@ pub enum PlanError {
     InvalidDate(String),
     #[error("pigment '{pigment}': {message}")]
     Infeasible { pigment: String, message: String },
+}
+
+/// What to say about the smallest part that would plan.
+fn needed_advice(needed_g: f64) -> String {
+    if needed_g.is_finite() {
+        format!("a part of at least {needed_g:.1} g would work")
+    } else {
+        "no part size up to the largest container plans either: raise max_container_g in the rules, or lower the recipe's smallest pigment fraction".into()
+    }
 }

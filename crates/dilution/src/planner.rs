@@ -317,7 +317,8 @@ fn exact_choice(rules: &Rules, pigment_g: f64, share_g: f64) -> Option<Choice> {
 /// The smallest part mass (same count) for which this mix fits, by a geometric scan.
 fn needed_part_mass(rules: &Rules, m: &Mix) -> f64 {
     let mut part = m.part_mass_g;
-    for _ in 0..400 {
+    // 2 % steps up to the largest container (from 0.01 g that is under 700 steps).
+    for _ in 0..2000 {
         part *= 1.02;
         let mass = part * m.count as f64;
         if mass > rules.max_container_g {

@@ -209,6 +209,31 @@ fn check_paper(src: &str, file: &str, paper: &Spanned<String>) -> Result<Paper> 
     })
 }
 
+/// The line of the first `key` in the template (1 when absent).
+fn key_line(src: &str, key: &str) -> usize {
+    src.find(key).map(|o| line_of(src, o)).unwrap_or(1)
+}
+
+/// A length in mm must be finite and not negative (`positive`: above 0).
+fn check_length(src: &str, file: &str, key: &str, v: f32, positive: bool) -> Result<()> {
+    let ok = v.is_finite() && if positive { v > 0.0 } else { v >= 0.0 };
+    if ok {
+        return Ok(());
+    }
+    Err(SheetError::Template {
+        file: file.to_string(),
+        line: key_line(src, key),
+        message: format!(
+            "{key} = {v}; a length on paper must be {} mm",
+            if positive {
+                "a positive number of"
+            } else {
+                "0 or a positive number of"
+            }
+        ),
+    })
+}
+
 impl ProtocolTemplate {
     /// Parse and check a protocol template; `file` names it in errors, and a `logo` path is
     /// read relative to `file`'s directory.
@@ -231,6 +256,21 @@ impl ProtocolTemplate {
                     crate::tree::MIN_FONT_PT
                 ),
             });
+        }
+        check_length(src, file, "margin_mm", t.page.margin_mm, false)?;
+        let (w, h) = t.paper.unwrap_or(Paper::A4).size_mm();
+        if 2.0 * t.page.margin_mm >= w.min(h) / 2.0 {
+            return Err(SheetError::Template {
+                file: file.to_string(),
+                line: key_line(src, "margin_mm"),
+                message: format!(
+                    "margin_mm {} leaves less than half the {w} mm x {h} mm paper to print on; use a margin of a few mm (10 to 20 is usual)",
+                    t.page.margin_mm
+                ),
+            });
+        }
+        for c in t.protocol.columns.iter().chain(&t.record.columns) {
+            check_length(src, file, "width_mm", c.width_mm, true)?;
         }
         if let Some(logo) = &t.lab.logo {
             let line = line_of(src, logo.span().start);
@@ -301,6 +341,17 @@ impl LabelTemplate {
                 line: 1,
                 message: "columns and rows must be at least 1".into(),
             });
+        }
+        for (key, v, positive) in [
+            ("label_width_mm", t.label_width_mm, true),
+            ("label_height_mm", t.label_height_mm, true),
+            ("qr_size_mm", t.qr_size_mm, true),
+            ("left_mm", t.left_mm, false),
+            ("top_mm", t.top_mm, false),
+            ("gap_x_mm", t.gap_x_mm, false),
+            ("gap_y_mm", t.gap_y_mm, false),
+        ] {
+            check_length(src, file, key, v, positive)?;
         }
         let (w, h) = t.paper().size_mm();
         let right =

@@ -11,6 +11,9 @@ use crate::mass::{ng_to_g, positive_g_to_ng};
 use crate::rows::{clean_name, components_ng, container_row, require_container, require_material};
 use crate::Store;
 
+/// The prefix that makes a source a lot (`lot:MATERIAL:LOT`) rather than a container label.
+pub const LOT_SOURCE_PREFIX: &str = "lot:";
+
 impl Store {
     /// Register a container. With `contents`, it starts with that mass and composition (stock
     /// made before tintlab knew of it); otherwise empty, to be filled by weighings.
@@ -175,6 +178,13 @@ pub(crate) fn insert_container(
     spec: &NewContainer,
 ) -> Result<ContainerId> {
     let label = clean_name("a container label", label)?;
+    // `lot:MATERIAL:LOT` names a lot wherever a source is given: a container labelled so could
+    // never be drawn from.
+    if label.to_ascii_lowercase().starts_with(LOT_SOURCE_PREFIX) {
+        return Err(StoreError::Invalid(format!(
+            "a container label may not start with '{LOT_SOURCE_PREFIX}' ('{label}'): sources written lot:MATERIAL:LOT name a lot, so this container could never be used as a source; choose another label"
+        )));
+    }
     if container_row(conn, &label)?.is_some() {
         return Err(StoreError::LabelTaken(label));
     }

@@ -277,6 +277,36 @@ impl Store {
     }
 }
 
+/// A row that does not read, said in the file's terms: which column, what it must hold.
+fn explain(e: &csv::Error, rec: &csv::StringRecord, headers: &csv::StringRecord) -> String {
+    // Dates fail inside their parser, which names no column: find the one that is no date.
+    for (h, v) in headers.iter().zip(rec.iter()) {
+        if matches!(h, "received" | "expiry")
+            && !v.is_empty()
+            && NaiveDate::parse_from_str(v, "%Y-%m-%d").is_err()
+        {
+            return format!(
+                "column '{h}': '{v}' is not a date; dates are written YYYY-MM-DD, e.g. 2026-03-01 (leave expiry empty for none)"
+            );
+        }
+    }
+    let csv::ErrorKind::Deserialize { err, .. } = e.kind() else {
+        return e.to_string();
+    };
+    let Some(column) = err.field().and_then(|i| headers.get(i as usize)) else {
+        return err.to_string();
+    };
+    let hint = match column {
+        "received" | "expiry" => {
+            " (dates are written YYYY-MM-DD, e.g. 2026-03-01; leave expiry empty for none)"
+        }
+        "mass_g" | "mix_ratio_a_per_b" => " (a plain number, e.g. 12.5)",
+        "kind" | "state" => " (see the column's values in `tintlab stock export`)",
+        _ => "",
+    };
+    format!("column '{column}': {}{hint}", err.kind())
+}
+
 fn read_rows<T: serde::de::DeserializeOwned>(
     input: impl Read,
     name: &str,
@@ -298,12 +328,13 @@ fn read_rows<T: serde::de::DeserializeOwned>(
         }
     }
     let mut out = vec![];
-    for rec in rdr.deserialize::<T>() {
-        match rec {
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| csv_err(name, e))?;
+        match rec.deserialize::<T>(Some(&headers)) {
             Ok(r) => out.push(r),
             Err(e) => {
-                let line = e.position().map(|p| p.line()).unwrap_or(0);
-                return Err(row_err(name, line, e));
+                let line = rec.position().map(|p| p.line()).unwrap_or(0);
+                return Err(row_err(name, line, explain(&e, &rec, &headers)));
             }
         }
     }

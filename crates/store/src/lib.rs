@@ -32,6 +32,7 @@ use std::path::{Path, PathBuf};
 use rusqlite::{Connection, Transaction, TransactionBehavior};
 
 pub use check::{CheckReport, Problem};
+pub use containers::LOT_SOURCE_PREFIX;
 pub use csv_io::ImportSummary;
 pub use decisions::{BenchDecision, DecisionId, DecisionKind, NewDecision};
 pub use domain::*;

@@ -1,6 +1,8 @@
-//! Migrations: the set is valid, a fresh file reaches the latest version, and a file at every
-//! earlier version migrates forward (with a backup written first and its data kept). The loop
-//! over versions covers each new migration as it is added.
+//! Opening and migrations: the set is valid, a fresh file reaches the latest version, and a lab
+//! at every earlier version migrates forward (with a backup written first and its data kept),
+//! but only through `Store::open` (`db init`); the existing-only and read-only opens refuse an
+//! older lab, an empty file and another application's SQLite file without changing them. The
+//! loop over versions covers each new migration as it is added.
 
 mod common;
 use common::*;
@@ -52,25 +54,118 @@ fn from_empty_file() {
 }
 
 #[test]
+fn an_sqlite_file_that_is_no_lab_is_refused_untouched() {
+    // A file that exists but was never a lab (another application's, or made by `sqlite3`).
+    let dir = tempfile::tempdir().unwrap();
+    let path = db_path(&dir);
+    Connection::open(&path)
+        .unwrap()
+        .execute_batch("CREATE TABLE lab_notes (t TEXT); INSERT INTO lab_notes VALUES ('keep me');")
+        .unwrap();
+    let before = std::fs::read(&path).unwrap();
+    for mode in [
+        OpenMode::CreateOrUpgrade,
+        OpenMode::Existing,
+        OpenMode::ReadOnly,
+    ] {
+        let e = Store::open_with(&path, mode).err().unwrap();
+        assert!(
+            e.to_string()
+                .contains("is not a tintlab lab (it is an SQLite database of another application"),
+            "{mode:?}: {e}"
+        );
+    }
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(
+        names.len(),
+        1,
+        "no backup, journal or lab made beside it: {names:?}"
+    );
+}
+
+#[test]
+fn an_empty_file_is_no_lab_for_reading_and_a_new_lab_for_db_init() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = db_path(&dir);
+    std::fs::write(&path, "").unwrap();
+    for mode in [OpenMode::Existing, OpenMode::ReadOnly] {
+        let e = Store::open_with(&path, mode).err().unwrap();
+        assert!(e.to_string().contains("(it is an empty file)"), "{e}");
+        assert_eq!(std::fs::metadata(&path).unwrap().len(), 0);
+    }
+    let s = Store::open(&path).unwrap();
+    assert_eq!(s.schema_version().unwrap(), latest());
+}
+
+#[test]
+fn only_db_init_upgrades_an_older_lab() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = db_path(&dir);
+    MIGRATIONS
+        .to_version(&mut Connection::open(&path).unwrap(), 1)
+        .unwrap();
+    let before = std::fs::read(&path).unwrap();
+    for mode in [OpenMode::Existing, OpenMode::ReadOnly] {
+        let e = Store::open_with(&path, mode).err().unwrap();
+        assert!(
+            matches!(e, StoreError::Outdated { found: 1, .. }) && e.to_string().contains("db init"),
+            "{e}"
+        );
+    }
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    let s = Store::open(&path).unwrap();
+    assert_eq!(s.open_report().from_version, 1);
+    // The backup was written whole (temporary file renamed), never left empty.
+    let b = s.open_report().backup.clone().unwrap();
+    assert!(std::fs::metadata(&b).unwrap().len() > 0);
+    let tmp: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(tmp.is_empty(), "{tmp:?}");
+}
+
+#[test]
+fn a_read_only_open_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = db_path(&dir);
+    drop(Store::open(&path).unwrap());
+    let before = std::fs::read(&path).unwrap();
+    let s = Store::open_read_only(&path).unwrap();
+    s.containers().unwrap();
+    assert!(s.check().unwrap().ok());
+    drop(s);
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+}
+
+#[test]
+fn a_url_is_no_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let url = "postgresql://host/lab";
+    let e = Store::open(url).err().unwrap();
+    assert!(matches!(e, StoreError::UnsupportedLocation { .. }), "{e}");
+    assert!(!std::path::Path::new("postgresql:").exists());
+    drop(dir);
+}
+
+#[test]
 fn from_every_earlier_version() {
-    for v in 0..latest() {
+    for v in 1..latest() {
         let dir = tempfile::tempdir().unwrap();
         let path = db_path(&dir);
         {
             let mut conn = Connection::open(&path).unwrap();
-            if v == 0 {
-                // A file that exists but was never migrated (e.g. made by `sqlite3`).
-                conn.execute_batch(
-                    "CREATE TABLE lab_notes (t TEXT); INSERT INTO lab_notes VALUES ('keep me');",
-                )
-                .unwrap();
-            } else {
-                MIGRATIONS.to_version(&mut conn, v).unwrap();
-                conn.execute_batch(
-                    "CREATE TABLE lab_notes (t TEXT); INSERT INTO lab_notes VALUES ('keep me');",
-                )
-                .unwrap();
-            }
+            MIGRATIONS.to_version(&mut conn, v).unwrap();
+            conn.execute_batch(
+                "CREATE TABLE lab_notes (t TEXT); INSERT INTO lab_notes VALUES ('keep me');",
+            )
+            .unwrap();
         }
         let mut s = Store::open(&path).unwrap();
         assert_eq!(s.open_report().from_version, v);
