@@ -222,11 +222,16 @@ fn bad_measurement_files() {
         ),
         (
             Box::new(|v| v["thickness_mm"] = serde_json::json!(-1.0)),
-            "must be a positive number of mm",
+            "the thickness must be > 0 mm",
         ),
         (
             Box::new(|v| v["thickness_mm"] = serde_json::json!(0.0)),
-            "must be a positive number of mm",
+            "the thickness must be > 0 mm",
+        ),
+        (
+            // 1 mm typed in metres.
+            Box::new(|v| v["thickness_mm"] = serde_json::json!(0.001)),
+            "below the thinnest sample tintlab models (0.05 mm)",
         ),
         (
             Box::new(|v| v["bands"]["blue"]["reflectance"] = serde_json::json!(61.0)),
