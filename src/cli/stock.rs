@@ -10,7 +10,7 @@ use clap::{Args, Subcommand};
 use serde::Serialize;
 use tintlab_store::*;
 
-use super::db::open_existing;
+use super::db::{open_existing, open_read_only};
 use super::{emit, Context};
 
 #[derive(Debug, Args)]
@@ -72,6 +72,9 @@ pub enum StockCommand {
         /// Lots CSV to write.
         #[arg(long, value_name = "PATH")]
         lots: Option<PathBuf>,
+        /// Replace the CSV files if they exist.
+        #[arg(long)]
+        force: bool,
     },
     /// Read lots and/or containers from CSV (lots first). All or nothing; unchanged rows are skipped.
     Import {
@@ -300,7 +303,7 @@ fn percent(f: f64) -> String {
 }
 
 fn parse_source(s: &str) -> Result<Source> {
-    if let Some(rest) = s.strip_prefix("lot:") {
+    if let Some(rest) = s.strip_prefix(tintlab_store::LOT_SOURCE_PREFIX) {
         let (m, l) = rest
             .split_once(':')
             .with_context(|| format!("'{s}': a lot source is lot:MATERIAL:LOT"))?;
@@ -339,7 +342,7 @@ struct RecordedOut {
 pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
     match &args.command {
         StockCommand::List { open, kind, json } => {
-            let store = open_existing(&ctx.db)?;
+            let store = open_read_only(&ctx.db)?;
             let kind: Option<ContainerKind> = kind.as_deref().map(str::parse).transpose()?;
             let cs: Vec<Container> = store
                 .containers()?
@@ -384,7 +387,7 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
             })
         }
         StockCommand::Show { label, json } => {
-            let store = open_existing(&ctx.db)?;
+            let store = open_read_only(&ctx.db)?;
             let d = store.container_detail(label)?;
             let weighings = store.weighings_of(label)?;
             let out = ShowOut {
@@ -444,22 +447,30 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
                 )
             })
         }
-        StockCommand::Export { containers, lots } => {
+        StockCommand::Export {
+            containers,
+            lots,
+            force,
+        } => {
             if containers.is_none() && lots.is_none() {
                 bail!("nothing to export: give --containers PATH and/or --lots PATH");
             }
-            let store = open_existing(&ctx.db)?;
+            let store = open_read_only(&ctx.db)?;
             let mut lines = vec![];
+            if lots.is_some() && lots == containers {
+                bail!("--lots and --containers are the same file; give two paths");
+            }
+            let db = [ctx.db.as_path()];
             if let Some(p) = lots {
-                let f = std::fs::File::create(p)
-                    .with_context(|| format!("cannot write {}", p.display()))?;
-                store.export_lots(std::io::BufWriter::new(f))?;
+                let mut csv = Vec::new();
+                store.export_lots(&mut csv)?;
+                super::write_out(p, *force, &db, &csv)?;
                 lines.push(format!("lots written to {}", p.display()));
             }
             if let Some(p) = containers {
-                let f = std::fs::File::create(p)
-                    .with_context(|| format!("cannot write {}", p.display()))?;
-                store.export_containers(std::io::BufWriter::new(f))?;
+                let mut csv = Vec::new();
+                store.export_containers(&mut csv)?;
+                super::write_out(p, *force, &db, &csv)?;
                 lines.push(format!("containers written to {}", p.display()));
             }
             println!("{}", lines.join("\n"));
