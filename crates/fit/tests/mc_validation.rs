@@ -1,8 +1,10 @@
-//! The validation benchmark against Monte Carlo (paper section 10.1, issues 4 and 12), both
-//! profile models side by side through the device's 1 mm fibre. The default test runs a small
-//! version (two targets, the ground-truth pigment set, few photons); the full benchmark (issue
-//! 4's 16 targets and issue 12's 7 dark and thin ones, a pigment set fitted by each model from
-//! one simulated Monte Carlo database, global and local) is
+//! The validation benchmark against Monte Carlo (paper section 10.1), both profile models side
+//! by side through the device's 1 mm fibre. The default test here only checks the recipe
+//! optimiser with the ground-truth pigment set on two targets (no pigment fit, no local method,
+//! few photons, loose bounds); the whole pipeline's headline figures in the default run are
+//! `tests/pipeline_validation.rs`'s. The full benchmark (the 16 standard targets and the 7 dark
+//! and thin ones, a pigment set fitted by each model from one simulated Monte Carlo database,
+//! global and local) is
 //! `cargo test -p tintlab-fit --release --test mc_validation -- --ignored --nocapture`
 //! (about 30 min on this machine; `VALIDATION_PHOTONS` sets the photons per band of the profiles
 //! and of the comparison runs, default 200000; `VALIDATION_REFLECTANCE_PHOTONS` those of the
@@ -199,7 +201,7 @@ fn truth() -> PigmentSet {
 }
 
 #[test]
-fn small_validation_with_the_true_pigments() {
+fn true_pigment_recipes_match_two_targets_with_both_profile_models() {
     let t = truth();
     let targets: Vec<_> = standard_targets()
         .into_iter()
