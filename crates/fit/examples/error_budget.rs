@@ -1,6 +1,10 @@
-//! Where the validation benchmark's reflectance error comes from (issue 4 / 12): each
-//! contribution measured on its own. Run with
-//! `cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture`.
+//! Where the validation benchmark's reflectance error comes from: each contribution measured on
+//! its own and printed as a table. A report, not a test: nothing here asserts a conclusion (the
+//! conclusions the code relies on are guarded by `tests/pipeline_validation.rs` and
+//! `tests/mc_validation.rs`). Run one part, or all with `all`:
+//! `cargo run -p tintlab-fit --release --example error_budget -- PART` (`list` names them;
+//! minutes of Monte Carlo each; `BUDGET_PHOTONS`, `BUDGET_DATABASE=FILE`, `BUDGET_FRESH_PHOTONS`
+//! as each part's comments say).
 
 use tintlab_fit::forward::{default_model, workspace_data_dir, ForwardModel};
 use tintlab_fit::synth::{mc_band, slabs_of, MeasureSpec};
@@ -26,8 +30,6 @@ fn case(label: &str, model: &dyn ForwardModel, spec: &MeasureSpec) {
     );
 }
 
-#[test]
-#[ignore = "minutes of Monte Carlo; see module docs"]
 fn budget_qd_true_pigments() {
     let model = default_model(&workspace_data_dir()).unwrap();
     let photons = std::env::var("BUDGET_PHOTONS")
@@ -50,8 +52,6 @@ fn budget_qd_true_pigments() {
 
 /// The table's reflectance at every target band's true parameters against Monte Carlo with many
 /// photons: the table's own error, which no fit can remove.
-#[test]
-#[ignore = "minutes of Monte Carlo; see module docs"]
 fn budget_table_vs_monte_carlo() {
     let model = default_model(&workspace_data_dir()).unwrap();
     let t = truth();
@@ -103,8 +103,6 @@ fn budget_table_vs_monte_carlo() {
 /// The profile term E of eq. 9 at the *true* parameters of every target band, for both models
 /// through the fibre: what the model's shape error alone costs (the fit trades it against the
 /// reflectance term, which is what pulls the recipe off). No device noise.
-#[test]
-#[ignore = "a minute of Monte Carlo; see module docs"]
 fn budget_profile_distance_at_the_truth() {
     use tintlab_fit::distance::BandTarget;
     use tintlab_fit::forward::{model_for, ProfileModel};
@@ -170,8 +168,6 @@ fn budget_profile_distance_at_the_truth() {
 /// device noise on: what model and table errors cost. `TINTLAB_REFLECTANCE_TERM` and
 /// `TINTLAB_REFLECTANCE_WEIGHT` set the reflectance term and its weight w0 (default relative,
 /// 0.5; see `tintlab_fit::distance`).
-#[test]
-#[ignore = "minutes of Monte Carlo; see module docs"]
 fn budget_true_pigments_both_models() {
     use tintlab_fit::forward::{model_for, ProfileModel};
     use tintlab_fit::validation::{dark_thin_targets, measure_targets, run_measured, side_by_side};
@@ -208,8 +204,6 @@ fn budget_true_pigments_both_models() {
 /// Parameter recovery in a model-consistent world (the database "measured" by each model itself,
 /// with device noise): what the fit alone recovers, so the Monte Carlo database's recovery
 /// (printed by the full validation) can be split into fit-limited and model-limited errors.
-#[test]
-#[ignore = "a minute; see module docs"]
 fn budget_parameter_recovery_in_each_models_own_world() {
     use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
     use tintlab_fit::forward::{model_for, ProfileModel};
@@ -264,9 +258,7 @@ fn all_targets() -> Vec<tintlab_fit::validation::ValidationTarget> {
 /// reflectance per target and band at `BUDGET_PHOTONS` (default 100000, the validation's seeds),
 /// checks the SE estimate against a second independent run (mean |x1 - x2| / (sqrt 2 SE) should
 /// be sqrt(2/pi) = 0.80), and the photons for a 0.1 % and a 0.05 % SE.
-/// `BUDGET_PHOTONS=100000 cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture budget_target_monte_carlo_noise`
-#[test]
-#[ignore = "a minute of Monte Carlo; see module docs"]
+/// `BUDGET_PHOTONS=100000 cargo run -p tintlab-fit --release --example error_budget -- target_monte_carlo_noise`
 fn budget_target_monte_carlo_noise() {
     let t = truth();
     let photons = env_u64("BUDGET_PHOTONS", 100_000);
@@ -339,9 +331,7 @@ fn budget_target_monte_carlo_noise() {
 /// |rho_MC(P) - rho_table| / rho, with rho_MC(P) the target's run at the validation's seed and
 /// `VALIDATION_PHOTONS` P (default 100000): target noise and table error together (no device
 /// noise, no profile pull).
-/// `BUDGET_PHOTONS=4000000 cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture budget_reflectance_floor`
-#[test]
-#[ignore = "minutes of Monte Carlo on all cores; see module docs"]
+/// `BUDGET_PHOTONS=4000000 cargo run -p tintlab-fit --release --example error_budget -- reflectance_floor`
 fn budget_reflectance_floor() {
     use rayon::prelude::*;
     use tintlab_optics::reflectance_table::{Convention, ReflectanceTables};
@@ -475,9 +465,7 @@ fn budget_reflectance_floor() {
 ///   without device noise; `BUDGET_PIGMENT_WEIGHT`: a fixed reflectance weight for the pigment
 ///   fit.
 ///
-/// e.g. `BUDGET_WEIGHTS=1,10,100,1000 cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture budget_recipe_factors`
-#[test]
-#[ignore = "minutes of Monte Carlo; see module docs"]
+/// e.g. `BUDGET_WEIGHTS=1,10,100,1000 cargo run -p tintlab-fit --release --example error_budget -- recipe_factors`
 fn budget_recipe_factors() {
     use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
     use tintlab_fit::forward::{model_for, ProfileModel};
@@ -613,9 +601,7 @@ fn budget_recipe_factors() {
 /// directory in `BUDGET_TABLE_DIRS` (colon-separated data directories, default the shipped one),
 /// no Monte Carlo: to compare rebuilt tables with a saved high-photon reference (the output of
 /// [`budget_reflectance_floor`], same row order).
-/// `BUDGET_TABLE_DIRS=data:/work/coord/s3 cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture budget_table_lookups`
-#[test]
-#[ignore = "prints a table for comparison; see module docs"]
+/// `BUDGET_TABLE_DIRS=data:OTHER_DATA_DIR cargo run -p tintlab-fit --release --example error_budget -- table_lookups`
 fn budget_table_lookups() {
     let t = truth();
     let dirs: Vec<std::path::PathBuf> = std::env::var("BUDGET_TABLE_DIRS")
@@ -654,9 +640,7 @@ fn budget_table_lookups() {
 /// cent off (white x 0.97, the other pigments x 1.05, a typical benchmark miss), the relative
 /// difference of the two runs is computed with two independent seed pairs; half the spread of
 /// the two estimates, |d1 - d2| / sqrt 2, is the noise the comparison adds to a reported error.
-/// `cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture budget_comparison_noise`
-#[test]
-#[ignore = "a minute of Monte Carlo; see module docs"]
+/// `cargo run -p tintlab-fit --release --example error_budget -- comparison_noise`
 fn budget_comparison_noise() {
     use rayon::prelude::*;
     let t = truth();
@@ -730,8 +714,6 @@ fn budget_database() -> Option<tintlab_fit::database::Database> {
 /// e.g. a `VALIDATION_CACHE` database); `BUDGET_FRESH_PHOTONS=N` also re-measures each sample's
 /// reflectance by Monte Carlo with N photons and no device noise (separates table error from
 /// the database's noise).
-#[test]
-#[ignore = "needs BUDGET_DATABASE; see module docs"]
 fn budget_database_at_the_truth() {
     use tintlab_fit::distance::BandTarget;
     use tintlab_fit::forward::{model_for, ProfileModel};
@@ -811,8 +793,6 @@ fn budget_database_at_the_truth() {
 /// (ratio above 1) or only noise (near 1), which is why the local method leaves z out with `mc`
 /// (`tintlab_fit::local::LocalWeights`). `BUDGET_DATABASE=FILE` (required, e.g. a
 /// `VALIDATION_CACHE` database).
-#[test]
-#[ignore = "needs BUDGET_DATABASE; see module docs"]
 fn budget_residuals_against_noise() {
     use tintlab_fit::forward::{model_for, ProfileModel};
     use tintlab_fit::local::LocalContext;
@@ -854,8 +834,6 @@ fn budget_residuals_against_noise() {
 /// by radius (also in mean free paths: the profile table covers 0.01-50 mfp, beyond it the `mc`
 /// model follows QD's far field). Each profile is normalised by its mean over the sample's fit
 /// range, as eq. 9 does. `BUDGET_DATABASE=FILE`, `BUDGET_SAMPLES=name,name`, `BUDGET_BAND=green`.
-#[test]
-#[ignore = "needs BUDGET_DATABASE; see module docs"]
 fn budget_profile_shape_of_database_samples() {
     use tintlab_fit::forward::{model_for, ProfileModel};
     let Some(db) = budget_database() else {
@@ -923,5 +901,56 @@ fn budget_profile_shape_of_database_samples() {
                 (pq[k] / mq) / (f[k] / mf)
             );
         }
+    }
+}
+
+/// The report's parts, by name.
+const PARTS: &[(&str, fn())] = &[
+    ("qd_true_pigments", budget_qd_true_pigments),
+    ("table_vs_monte_carlo", budget_table_vs_monte_carlo),
+    (
+        "profile_distance_at_the_truth",
+        budget_profile_distance_at_the_truth,
+    ),
+    (
+        "true_pigments_both_models",
+        budget_true_pigments_both_models,
+    ),
+    (
+        "parameter_recovery_in_each_models_own_world",
+        budget_parameter_recovery_in_each_models_own_world,
+    ),
+    ("target_monte_carlo_noise", budget_target_monte_carlo_noise),
+    ("reflectance_floor", budget_reflectance_floor),
+    ("recipe_factors", budget_recipe_factors),
+    ("table_lookups", budget_table_lookups),
+    ("comparison_noise", budget_comparison_noise),
+    ("database_at_the_truth", budget_database_at_the_truth),
+    ("residuals_against_noise", budget_residuals_against_noise),
+    (
+        "profile_shape_of_database_samples",
+        budget_profile_shape_of_database_samples,
+    ),
+];
+
+fn main() {
+    let arg = std::env::args().nth(1).unwrap_or_else(|| "list".into());
+    let wanted: Vec<&(&str, fn())> = match arg.as_str() {
+        "all" => PARTS.iter().collect(),
+        name => PARTS.iter().filter(|(n, _)| *n == name).collect(),
+    };
+    if wanted.is_empty() {
+        if arg != "list" {
+            eprintln!("no part '{arg}' in the error budget");
+        }
+        eprintln!("parts (or `all`):");
+        for (n, _) in PARTS {
+            eprintln!("  {n}");
+        }
+        std::process::exit(if arg == "list" { 0 } else { 2 });
+    }
+    for (name, part) in wanted {
+        println!("==== {name} ====");
+        part();
     }
 }

@@ -30,7 +30,7 @@ use crate::synth::{measure_by_mc, measure_by_model, slabs_of, MeasureSpec};
 /// separately (0.1 % on rho, [`MeasureSpec::reflectance_noise_rel`]); the paper's synthetic
 /// database was path-traced to convergence. At session 1's 50 000 photons the Monte Carlo's
 /// own noise on a sample's rho was several times the device's (about 0.3-0.4 %, scaled from the
-/// 0.03-0.05 % SE at 4M photons of `tests/error_budget.rs`), and the pigment fit could not
+/// 0.03-0.05 % SE at 4M photons of `examples/error_budget.rs`), and the pigment fit could not
 /// weigh the reflectances as much as they deserve: the validation's mc global recipes (issue 4's
 /// 16 targets, extra white level, seed 1) went from 0.122 % (50 000, 0.5) over 0.104 % (50 000,
 /// pigment w0 2) and 0.113 % (1M, 0.5) to 0.092 % (1M, w0 2). About 10 minutes of Monte Carlo

@@ -61,7 +61,7 @@ impl LocalWeights {
     /// 1 and 2 the median residual is 1.06-1.23 times what the samples' own noise gives, band by
     /// band), so z keeps the local fits on samples the model can explain. With `mc` they are the
     /// samples' noise (median 0.98-1.05 times it: `budget_residuals_against_noise` in
-    /// `tests/error_budget.rs`), z only re-weights noise, and the local method lost to the global
+    /// `examples/error_budget.rs`), z only re-weights noise, and the local method lost to the global
     /// one on the dark or thin targets in two of five validation runs; with D alone it beat the
     /// global method in all five (README, "Fitting and recipes").
     pub fn for_model(model: ProfileModel) -> LocalWeights {

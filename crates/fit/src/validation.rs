@@ -285,7 +285,7 @@ pub fn measure_targets(
 /// `spec.reflectance_photons`. The optimiser matches the *measured* reflectance, so that run's
 /// noise enters the recipe in full and the recipe's own run (same seeds) repeats it rather than
 /// cancelling it: it has to be small (millions of photons for a 0.05 % SE, see
-/// `tests/error_budget.rs`). The comparison only needs the *difference* of two runs with common
+/// `examples/error_budget.rs`). The comparison only needs the *difference* of two runs with common
 /// random numbers, which is far less noisy, so it can run with fewer photons. Targets are
 /// measured in parallel (deterministic: every run has its own seed).
 pub fn measure_targets_split(
