@@ -99,6 +99,10 @@ pub struct VariationsArgs {
     /// Largest colour change (Delta E00) a translucency variation may cause.
     #[arg(long, default_value_t = 0.5)]
     pub max_delta_e: f64,
+    /// Smallest change of a band's mean free path, in percent, that a translucency variation
+    /// must make; a step that keeps the colour but changes less is reported as "no room".
+    #[arg(long, default_value_t = 0.5)]
+    pub min_mfp_change_percent: f64,
     /// Part thickness in mm, overriding the recipe's.
     #[arg(long)]
     pub thickness_mm: Option<f64>,
@@ -163,6 +167,7 @@ fn run_variations(a: &VariationsArgs, ctx: &Context) -> Result<()> {
         step: a.step,
         translucency_step: a.translucency_step,
         max_delta_e2000: a.max_delta_e,
+        min_mean_free_path_change: a.min_mfp_change_percent / 100.0,
     };
     let v = variations(&app, &recipe, &opts)
         .with_context(|| format!("computing the variations of {}", a.recipe.display()))?;

@@ -14,6 +14,13 @@ pub enum GamutLimit {
     /// The step could not be reached within the colour tolerance (the model is too non-linear
     /// there); `delta_e2000` is the closest it came.
     NotConverged { delta_e2000: f64 },
+    /// A translucency step that keeps the colour leaves every band's mean free path within
+    /// `mean_free_path_change` (relative) of the recipe's, below the `min_change` a variation must
+    /// reach: the colour-neutral space has no room to change the translucency this way.
+    NoRoom {
+        mean_free_path_change: f64,
+        min_change: f64,
+    },
 }
 
 impl std::fmt::Display for GamutLimit {
@@ -32,6 +39,15 @@ impl std::fmt::Display for GamutLimit {
             GamutLimit::NotConverged { delta_e2000 } => {
                 write!(f, "not reached (closest: Delta E00 {delta_e2000:.2})")
             }
+            GamutLimit::NoRoom {
+                mean_free_path_change,
+                min_change,
+            } => write!(
+                f,
+                "no room: at constant colour the mean free path changes by {:.2} % at most (less than {:.2} %)",
+                100.0 * mean_free_path_change,
+                100.0 * min_change
+            ),
         }
     }
 }

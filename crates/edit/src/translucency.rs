@@ -104,7 +104,9 @@ pub fn directions(
 }
 
 /// The six translucency variations of `c0`. `rel_step` sizes the steps: T changes <sigma_t'> by
-/// that fraction; S and R move the scaled fractions by that fraction of |y0|.
+/// that fraction; S and R move the scaled fractions by that fraction of |y0|. A step that keeps
+/// the colour but changes no band's mean free path by `min_change` (relative) or more is not a
+/// variation: it is reported unreachable with [`GamutLimit::NoRoom`].
 pub fn translucency_variations(
     app: &Appearance,
     c0: &[f64],
@@ -112,6 +114,7 @@ pub fn translucency_variations(
     jac: &ColorJacobian,
     rel_step: f64,
     max_delta_e2000: f64,
+    min_change: f64,
 ) -> Result<Vec<TranslucencyVariation>> {
     let g = app.mean_sigma_t_gradient();
     let st0 = app.sigma_t_per_mm(c0)?;
@@ -207,11 +210,20 @@ pub fn translucency_variations(
                         v.reachable = true;
                         // A T step among the remaining pigments that cannot move the mean
                         // extinction by half the request is the gamut edge, not a variation.
-                        if axis == "T" && st_change.abs() < 0.5 * rel_step {
+                        let mfp_change = v.mean_free_path_change.unwrap_or(0.0);
+                        let no_room = mfp_change < min_change;
+                        if (axis == "T" && st_change.abs() < 0.5 * rel_step) || no_room {
                             v.reachable = false;
-                            v.limit = first_limit
-                                .clone()
-                                .or(Some(GamutLimit::NotConverged { delta_e2000: de }));
+                            v.limit = if no_room {
+                                Some(GamutLimit::NoRoom {
+                                    mean_free_path_change: mfp_change,
+                                    min_change,
+                                })
+                            } else {
+                                first_limit
+                                    .clone()
+                                    .or(Some(GamutLimit::NotConverged { delta_e2000: de }))
+                            };
                             v.lab = None;
                             v.delta_e = None;
                             v.mean_free_path_mm = None;

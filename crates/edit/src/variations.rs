@@ -19,6 +19,10 @@ pub struct EditOptions {
     pub translucency_step: f64,
     /// Largest Delta E00 a translucency step may move the colour.
     pub max_delta_e2000: f64,
+    /// Smallest largest-band relative change of the mean free path (0.005 = 0.5 %) a
+    /// translucency step must make to count as a variation; below it the step is reported as
+    /// "no room" ([`crate::gamut::GamutLimit::NoRoom`]).
+    pub min_mean_free_path_change: f64,
 }
 
 impl Default for EditOptions {
@@ -27,6 +31,7 @@ impl Default for EditOptions {
             step: 2.0,
             translucency_step: 0.2,
             max_delta_e2000: 0.5,
+            min_mean_free_path_change: 0.005,
         }
     }
 }
@@ -43,6 +48,10 @@ pub fn variations(app: &Appearance, recipe: &Recipe, opts: &EditOptions) -> Resu
         ("--step", opts.step),
         ("translucency step", opts.translucency_step),
         ("Delta E00 limit", opts.max_delta_e2000),
+        (
+            "smallest mean free path change",
+            opts.min_mean_free_path_change,
+        ),
     ] {
         if !(v.is_finite() && v > 0.0) {
             return Err(EditError::Invalid(format!(
@@ -62,6 +71,7 @@ pub fn variations(app: &Appearance, recipe: &Recipe, opts: &EditOptions) -> Resu
         &jac,
         opts.translucency_step,
         opts.max_delta_e2000,
+        opts.min_mean_free_path_change,
     )?;
     Ok(Variations {
         current,

@@ -3,7 +3,7 @@
 //! target, translucency steps keep the colour and change the mean free path.
 
 use tintlab_color::{ColorPipeline, Illuminant, Observer};
-use tintlab_edit::{variations, Appearance, EditOptions, Variations};
+use tintlab_edit::{variations, Appearance, EditOptions, GamutLimit, Variations};
 use tintlab_fit::forward::{default_model, workspace_data_dir};
 use tintlab_model::{PigmentSet, Recipe};
 
@@ -96,11 +96,12 @@ fn color_steps_land_on_their_axis() {
 
 /// Each reachable translucency step keeps Delta E00 <= 0.5 (the default limit); T (+-20 % mean
 /// extinction) changes some band's mean free path by more than 10 %; S and R keep the mean
-/// extinction and change the mean free path by a small but non-zero amount.
+/// extinction and change some band's mean free path by at least the options' smallest change
+/// (0.5 %), and a step that changes it less says "no room" with the change it would make.
 #[test]
 fn translucency_steps_keep_the_colour() {
     let opts = EditOptions::default();
-    let mut t_reached = 0;
+    let (mut t_reached, mut no_room) = (0, 0);
     for f in RECIPES {
         let v = run(f, &opts);
         for t in &v.translucency {
@@ -111,6 +112,22 @@ fn translucency_steps_keep_the_colour() {
                     t.axis,
                     t.sign
                 );
+                if let Some(GamutLimit::NoRoom {
+                    mean_free_path_change,
+                    min_change,
+                }) = &t.limit
+                {
+                    no_room += 1;
+                    assert_eq!(*min_change, opts.min_mean_free_path_change);
+                    assert!(
+                        *mean_free_path_change < *min_change,
+                        "{f} {}{}: no room, yet the mean free path changes {:.2} %",
+                        t.axis,
+                        t.sign,
+                        100.0 * mean_free_path_change
+                    );
+                    assert!(t.lab.is_none() && t.mean_free_path_mm.is_none());
+                }
                 continue;
             }
             let de = t.delta_e.unwrap();
@@ -138,10 +155,18 @@ fn translucency_steps_keep_the_colour() {
                 );
             } else {
                 assert!(
-                    m > 1e-5,
-                    "{f} {}{}: mean free path unchanged",
+                    m >= opts.min_mean_free_path_change,
+                    "{f} {}{}: shown as a variation, yet the mean free path changes only {:.3} %",
                     t.axis,
-                    t.sign
+                    t.sign,
+                    100.0 * m
+                );
+                assert!(
+                    st.abs() < 0.01,
+                    "{f} {}{}: the mean extinction changed {:.2} %",
+                    t.axis,
+                    t.sign,
+                    100.0 * st
                 );
             }
             println!(
@@ -154,6 +179,8 @@ fn translucency_steps_keep_the_colour() {
         }
     }
     assert!(t_reached >= 3, "only {t_reached} T steps reachable");
+    // Silicone mixture 1's S-, R+ and R- move the mean free path by well under 0.5 %.
+    assert!(no_room >= 1, "no step reported as no room");
 }
 
 #[test]

@@ -248,6 +248,11 @@ fn variations_panel(
 fn variation_swatch(v: &VariationView, theme: Theme, width: usize) -> Span<'static> {
     match (v.reachable(), v.srgb) {
         (true, Some(rgb)) => swatch(theme, rgb, width),
+        // A translucency step the colour-neutral space cannot make: not a gamut edge.
+        _ if v.limit.as_deref().is_some_and(|l| l.starts_with("no room")) => Span::styled(
+            format!("{:^width$}", "no room"),
+            Style::default().fg(Color::DarkGray),
+        ),
         // Blacked out, as the paper does at the edge of the gamut.
         _ => Span::styled(
             format!("{:^width$}", "x out of gamut"),
@@ -273,6 +278,8 @@ fn variation_note(v: &VariationView, d: &EditorData, width: usize) -> String {
                 "needs < 0".into()
             } else if l.contains("cure") {
                 "cure limit".into()
+            } else if l.starts_with("no room") {
+                "no room".into()
             } else {
                 "not reached".into()
             }
@@ -296,6 +303,9 @@ fn largest_change(v: &VariationView, d: &EditorData) -> f64 {
 
 fn variation_detail(v: &VariationView, d: &EditorData) -> String {
     if let Some(l) = &v.limit {
+        if l.starts_with("no room") {
+            return format!("{}: {l}", v.label);
+        }
         return format!("out of gamut: {l}");
     }
     let de = v.delta_e2000.unwrap_or(0.0);
