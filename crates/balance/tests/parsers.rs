@@ -1,5 +1,8 @@
 //! Fixture frames of each brand: stable, unstable, negative, overload, underload, errors,
 //! blank units, 16- and 22-character SBI lines, and replayed sessions through `parse_stream`.
+//! The frames here and in `tests/fixtures/*.txt` are written by hand from the protocol
+//! descriptions; those in `tests/fixtures/manuals/` are printed in a vendor's manual (cited in
+//! its README).
 
 use tintlab_balance::line::parse_stream;
 use tintlab_balance::protocol::{and, mt_sics, ohaus, sbi, Frame, IdentityField, WeightFrame};
@@ -387,6 +390,27 @@ fn replayed_mt_sics_session_drops_the_partial_first_line() {
     // Without dropping, the partial first line is an error, never a weight.
     let all = replay(ProtocolKind::MtSics, "mt-sics-session.txt", false);
     assert!(all[0].is_err());
+}
+
+/// The `S` command's replies as Mettler Toledo's operating instructions print them
+/// (`tests/fixtures/manuals/README.md` cites the manual and section).
+#[test]
+fn mt_sics_replies_printed_in_the_vendors_manual() {
+    let frames = replay(ProtocolKind::MtSics, "manuals/mt-sics-s-command.txt", false);
+    assert_eq!(frames.len(), 4, "{frames:?}");
+    assert_eq!(weight(frames[0].clone().unwrap()), w(100.0, "g", true, 2));
+    assert!(
+        matches!(&frames[1], Ok(Frame::Refused { echo: Some(e), .. }) if e == "S"),
+        "{frames:?}"
+    );
+    assert!(
+        matches!(&frames[2], Ok(Frame::Overload { .. })),
+        "{frames:?}"
+    );
+    assert!(
+        matches!(&frames[3], Ok(Frame::Underload { .. })),
+        "{frames:?}"
+    );
 }
 
 #[test]
