@@ -111,8 +111,11 @@ fn refuses_a_newer_schema() {
     assert!(matches!(e, StoreError::NewerSchema { .. }), "{e}");
 }
 
+/// An idle lab's backup: the copy opens with the same containers and passes the check, and an
+/// existing file is never overwritten. A backup taken while another process writes is
+/// `tests/cli_db.rs`'s `backup_taken_while_another_process_writes_opens_and_passes_check`.
 #[test]
-fn backup_is_a_consistent_copy() {
+fn backup_of_an_idle_lab_is_a_consistent_copy_and_never_overwrites() {
     let lab = lab();
     let dest = lab.dir.path().join("copy.sqlite");
     lab.store.backup(&dest).unwrap();
