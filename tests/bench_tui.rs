@@ -292,10 +292,20 @@ fn over_pour_reoptimised_on_the_simulated_balance_is_recorded() {
         ProposalState::Ready { proposal } => proposal.clone(),
         other => panic!("no proposal: {other:?} ({:?})", s.app.message),
     };
+    // Whether re-optimising helps is `crates/bench/tests/reoptimise.rs`'s claim (a re-optimiser
+    // that only rescales fails there); here the preview must not offer a choice that is none:
+    // re-optimising is at least as good, and when it is no better the screen says so.
     assert!(
-        proposal.delta_e00_vs_plan.proposed <= proposal.delta_e00_vs_plan.declined,
+        proposal.delta_e00_vs_plan.proposed <= proposal.delta_e00_vs_plan.declined + 1e-9,
         "{:?}",
         proposal.delta_e00_vs_plan
+    );
+    let text = render(&mut s);
+    assert_eq!(
+        text.contains("no better than rescaling"),
+        proposal.no_better_than_rescaling(),
+        "gain {:.4} ΔE00 over rescaling:\n{text}",
+        proposal.gain_over_rescaling()
     );
     s.dispatch(Action::AcceptProposal);
     assert_eq!(phase(&s), Phase::Tare);

@@ -117,6 +117,25 @@ pub struct Proposal {
     pub distance: f64,
 }
 
+/// A re-optimised part less than this much closer (CIEDE2000 against the planned part) than the
+/// rescaled one is no better than rescaling: the preview shows ΔE00 with two decimals, so a
+/// smaller gain would read as the same number twice.
+pub const NO_BETTER_DELTA_E00: f64 = 0.01;
+
+impl Proposal {
+    /// How much closer to the planned part (ΔE00) the re-optimised part is than the rescaled one
+    /// declining makes; negative when it is further.
+    pub fn gain_over_rescaling(&self) -> f64 {
+        self.delta_e00_vs_plan.declined - self.delta_e00_vs_plan.proposed
+    }
+
+    /// Re-optimising gains less than [`NO_BETTER_DELTA_E00`] over the rescaling: the preview says
+    /// so rather than offering two equal numbers as a choice.
+    pub fn no_better_than_rescaling(&self) -> bool {
+        self.gain_over_rescaling() < NO_BETTER_DELTA_E00
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ReoptimiseError {
     /// Nothing to re-optimise (a dilution, the catalyst already in); declining is the way on.

@@ -317,6 +317,15 @@ fn reoptimise(f: &mut Frame, area: Rect, app: &App, v: &View, reason: &str, them
         ),
         Style::default().add_modifier(Modifier::BOLD),
     )];
+    if p.no_better_than_rescaling() {
+        lines.push(Line::styled(
+            format!(
+                "Re-optimising is no better than rescaling here (gain {:.2} ΔE00): declining gives the same colour.",
+                p.gain_over_rescaling()
+            ),
+            Style::default().fg(theme.warn()),
+        ));
+    }
     match (&p.delta_e00_vs_target, &p.target) {
         (Some(t), Some(name)) => lines.push(Line::from(format!(
             "ΔE00 against the measured {name}: planned {:.2}, re-optimised {:.2}, declined {:.2}",
