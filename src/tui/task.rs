@@ -102,6 +102,25 @@ impl TaskView {
     }
 }
 
+/// The environment variable of the test-only fault hook ([`injected_fault`]).
+pub const FAULT_ENV: &str = "TINTLAB_FAULT_PANIC_TASK";
+
+/// Test-only fault hook, compiled into debug builds only (the test profile), never into a
+/// release build: a task whose name starts with the non-empty value of [`FAULT_ENV`] panics on
+/// its worker thread before its work starts, so the tests can show that a worker's panic comes
+/// back as that task's error and leaves the terminal usable.
+#[cfg(debug_assertions)]
+fn injected_fault(task_name: &str) {
+    if let Ok(prefix) = std::env::var(FAULT_ENV) {
+        if !prefix.is_empty() && task_name.starts_with(&prefix) {
+            panic!("injected fault in the task '{task_name}' ({FAULT_ENV})");
+        }
+    }
+}
+
+#[cfg(not(debug_assertions))]
+fn injected_fault(_task_name: &str) {}
+
 /// A task on its own thread.
 pub struct Task<T> {
     pub name: String,
@@ -118,24 +137,29 @@ impl<T: Send + 'static> Task<T> {
         let (tx, rx) = channel();
         let progress = Arc::new(Progress::default());
         let p = progress.clone();
+        let name = name.into();
+        let task_name = name.clone();
         std::thread::Builder::new()
             .name("tintlab-task".into())
             .spawn(move || {
                 // A bug in the work must not take the app down: it comes back as an error.
-                let out =
-                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(&p))).map_err(|e| {
-                        let what = e
-                            .downcast_ref::<String>()
-                            .cloned()
-                            .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
-                            .unwrap_or_default();
-                        format!("the task failed unexpectedly (a bug; see the log): {what}")
-                    });
+                let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    injected_fault(&task_name);
+                    f(&p)
+                }))
+                .map_err(|e| {
+                    let what = e
+                        .downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_default();
+                    format!("the task failed unexpectedly (a bug; see the log): {what}")
+                });
                 let _ = tx.send(out);
             })
             .expect("cannot start a worker thread");
         Task {
-            name: name.into(),
+            name,
             started: Instant::now(),
             progress,
             rx,
