@@ -283,3 +283,86 @@ fn info_reports_the_log_file_in_use() {
     assert_eq!(v["log_file"].as_str().unwrap(), other.display().to_string());
     assert!(other.exists(), "the log file given is the one written");
 }
+
+/// `db backup` run as its own process while this test process keeps committing weighings to the
+/// same file: every copy opens, passes `db check`, and holds a prefix of the weighings (no torn
+/// or half-written transaction), and the writer did commit while each backup ran.
+#[test]
+fn backup_taken_while_another_process_writes_opens_and_passes_check() {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::Arc;
+    use tintlab_store::{
+        ContainerKind, MaterialKind, NewLot, NewMaterial, NewWeighing, Source, Store, Target,
+    };
+
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("lab.sqlite");
+    {
+        let mut s = Store::open(&db).unwrap();
+        s.add_material(&NewMaterial::new("partA", MaterialKind::BaseA))
+            .unwrap();
+        s.add_lot(&NewLot {
+            material: "partA".into(),
+            lot_number: "A1".into(),
+            received: "2026-01-01".parse().unwrap(),
+            expiry: None,
+        })
+        .unwrap();
+        s.record_weighing(&NewWeighing::simple(
+            Source::lot("partA", "A1"),
+            Target::new_or_existing("BASE", ContainerKind::BaseStock),
+            100_000.0,
+            "alice",
+        ))
+        .unwrap();
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let written = Arc::new(AtomicUsize::new(1));
+    let writer = {
+        let (stop, written, db) = (stop.clone(), written.clone(), db.clone());
+        std::thread::spawn(move || {
+            let mut s = Store::open(&db).unwrap();
+            let mut i = 0usize;
+            while !stop.load(Ordering::SeqCst) {
+                // A new container every 10 weighings: inserts into several tables per commit.
+                s.record_weighing(&NewWeighing::simple(
+                    Source::container("BASE"),
+                    Target::new_or_existing(format!("D{}", i / 10), ContainerKind::Dilution),
+                    0.5,
+                    "writer",
+                ))
+                .unwrap();
+                i += 1;
+                written.fetch_add(1, Ordering::SeqCst);
+            }
+        })
+    };
+    while written.load(Ordering::SeqCst) < 50 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let mut last = 0;
+    for k in 0..5 {
+        let copy = dir.path().join(format!("backup-{k}.sqlite"));
+        let before = written.load(Ordering::SeqCst);
+        ok(&db, &["db", "backup", copy.to_str().unwrap()]);
+        let after = written.load(Ordering::SeqCst);
+        assert!(
+            after > before,
+            "backup {k}: the writer committed nothing while the backup ran ({before} weighings)"
+        );
+        let check = json(&copy, &["db", "check", "--json"]);
+        assert_eq!(check["problems"].as_array().unwrap().len(), 0, "{check}");
+        let n = check["weighings_checked"].as_u64().unwrap() as usize;
+        assert!(
+            (before..=after).contains(&n) && n >= last,
+            "backup {k}: {n} weighings, the writer had committed {before} before and {after} after"
+        );
+        last = n;
+        // The copy's weighings are the source's first n, unchanged.
+        let (src, cp) = (Store::open(&db).unwrap(), Store::open(&copy).unwrap());
+        let (all, copied) = (src.weighings().unwrap(), cp.weighings().unwrap());
+        assert_eq!(copied[..], all[..n], "backup {k}");
+    }
+    stop.store(true, Ordering::SeqCst);
+    writer.join().unwrap();
+}
