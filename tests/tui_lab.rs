@@ -489,6 +489,30 @@ fn refit_progress_renders() {
     insta::assert_snapshot!("pigments_refit_running", text);
 }
 
+/// The key event a terminal delivers for a key as the help names it ("q", "ctrl-r", "F1", "esc").
+fn key_event(name: &str) -> crossterm::event::KeyEvent {
+    use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+    let (mods, base) = match name.strip_prefix("ctrl-") {
+        Some(b) => (KeyModifiers::CONTROL, b),
+        None => (KeyModifiers::NONE, name),
+    };
+    let code = match base {
+        "enter" => KeyCode::Enter,
+        "esc" => KeyCode::Esc,
+        "tab" => KeyCode::Tab,
+        "backtab" => KeyCode::BackTab,
+        "up" => KeyCode::Up,
+        "down" => KeyCode::Down,
+        "left" => KeyCode::Left,
+        "right" => KeyCode::Right,
+        "backspace" => KeyCode::Backspace,
+        f if f.starts_with('F') && f.len() > 1 => KeyCode::F(f[1..].parse().unwrap()),
+        c if c.chars().count() == 1 => KeyCode::Char(c.chars().next().unwrap()),
+        other => panic!("the help names a key '{other}' no terminal sends"),
+    };
+    KeyEvent::new(code, mods)
+}
+
 #[test]
 fn help_lists_the_keys_of_every_screen() {
     let dir = tempfile::tempdir().unwrap();
@@ -501,11 +525,45 @@ fn help_lists_the_keys_of_every_screen() {
             text.contains(&format!("Keys on {}", screen.title())),
             "{text}"
         );
-        for (action, what) in view::screen_keys(screen) {
-            let keys = s.app.keymap.keys_for(&action);
-            assert!(!keys.is_empty(), "{screen:?}: {action:?} has no key");
-            let first = what.split(' ').next().unwrap();
-            assert!(text.contains(first), "{screen:?}: '{what}' missing\n{text}");
+        // Every line inside the help box between its title and its closing hint: "KEYS  what".
+        let lines: Vec<Vec<char>> = text.lines().map(|l| l.chars().collect()).collect();
+        let top = lines
+            .iter()
+            .position(|l| l.iter().collect::<String>().contains("┌ Help"))
+            .unwrap_or_else(|| panic!("{screen:?}: no help box\n{text}"));
+        let left = lines[top].iter().position(|c| *c == '┌').unwrap();
+        let right = left + lines[top][left..].iter().position(|c| *c == '┐').unwrap();
+        let rows: Vec<String> = lines[top + 1..]
+            .iter()
+            .map(|l| l[left + 1..right].iter().collect::<String>())
+            .skip_while(|l| !l.contains("Keys on"))
+            .skip(1)
+            .take_while(|l| !l.contains("Rebind keys"))
+            .map(|l| l.trim().to_string())
+            .filter(|l| !l.is_empty())
+            .collect();
+        let keys = view::screen_keys(screen);
+        assert_eq!(rows.len(), keys.len(), "{screen:?}: help rows\n{text}");
+        for ((action, what), row) in keys.iter().zip(&rows) {
+            let (shown, described) = row
+                .split_once("  ")
+                .unwrap_or_else(|| panic!("{screen:?}: help row '{row}' has no description"));
+            assert_eq!(described.trim(), *what, "{screen:?}: {action:?}");
+            let shown: Vec<&str> = shown.split_whitespace().collect();
+            assert!(!shown.is_empty(), "{screen:?}: {action:?} has no key");
+            let mut bound = s.app.keymap.keys_for(action);
+            bound.sort();
+            let mut listed: Vec<String> = shown.iter().map(|k| k.to_string()).collect();
+            listed.sort();
+            assert_eq!(listed, bound, "{screen:?}: keys shown for '{what}'");
+            // Each key shown, pressed as the terminal delivers it, does what the help says.
+            for k in shown {
+                assert_eq!(
+                    s.app.keymap.action(&key_event(k)).as_ref(),
+                    Some(action),
+                    "{screen:?}: key '{k}' shown for '{what}'"
+                );
+            }
         }
         s.dispatch(Action::ToggleHelp);
     }

@@ -8,6 +8,29 @@
 mod support;
 use support::tmux::{tmux_or_skip, Tmux};
 
+/// The "  refit" rows of the Pigments screen's coefficient table: (pigment of the row above,
+/// its ten numbers: sigma_s' then sigma_a per band).
+fn refit_rows(screen: &str) -> Vec<(String, Vec<f64>)> {
+    let mut out = Vec::new();
+    let mut pigment = String::new();
+    for line in screen.lines() {
+        let Some(inner) = line.trim_start().strip_prefix('│') else {
+            continue;
+        };
+        let inner = inner.trim_end().trim_end_matches('│');
+        let words: Vec<&str> = inner.split_whitespace().collect();
+        match words.first() {
+            Some(&"refit") if inner.starts_with("  refit") => out.push((
+                pigment.clone(),
+                words[1..].iter().filter_map(|w| w.parse().ok()).collect(),
+            )),
+            Some(w) => pigment = w.to_string(),
+            None => {}
+        }
+    }
+    out
+}
+
 #[test]
 fn import_store_refit_and_store_in_tmux() {
     if !tmux_or_skip() {
@@ -43,7 +66,13 @@ fn import_store_refit_and_store_in_tmux() {
     t.keys(&["4"]);
     t.wait_for("samples, mean", 60);
     t.keys(&["f"]);
-    t.wait_for_all(&["(not stored)", "refit"], 120);
+    let shown = t.wait_for_all(&["(not stored)", "  refit "], 120);
+    let shown = refit_rows(&shown);
+    assert_eq!(
+        shown.len(),
+        7,
+        "a refit row per pigment and the base:\n{shown:?}"
+    );
     t.keys(&["s"]);
     t.wait_for("made it the pigment set in use", 10);
     t.keys(&["q"]);
@@ -58,6 +87,21 @@ fn import_store_refit_and_store_in_tmux() {
         newest.info.name
     );
     assert_eq!(store.pigment_sets().unwrap().len(), 2);
+    // The stored coefficients are the refit rows the screen showed, to the screen's precision
+    // (one decimal from 10 /mm up, three below).
+    let stored: tintlab_model::PigmentSet = serde_json::from_value(newest.set.clone()).unwrap();
+    for (pigment, values) in &shown {
+        let c = &stored.pigments[pigment];
+        let want: Vec<f64> = c.sigma_s.iter().chain(&c.sigma_a).copied().collect();
+        assert_eq!(values.len(), want.len(), "{pigment}");
+        for (k, (s, w)) in values.iter().zip(&want).enumerate() {
+            let tol = if w.abs() >= 10.0 { 0.05 } else { 0.0005 } + 1e-9;
+            assert!(
+                (s - w).abs() <= tol,
+                "{pigment} coefficient {k}: the screen showed {s}, the store has {w}"
+            );
+        }
+    }
     assert!(
         !dir.path().join("real.sqlite").exists(),
         "the demo must not create the real lab"
