@@ -11,23 +11,44 @@ use bench_common::*;
 #[test]
 fn killed_runs_resume_without_loss_or_duplicates() {
     let lab = bench_lab();
+    let recorded = || lab.progress().map_or(0, |(_, p)| p.weighings.len());
     let mut seed_ms: u64 = 0x9e37;
     let mut counts = Vec::new();
-    for _ in 0..8 {
+    for run in 0..8 {
         seed_ms = seed_ms
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        let wait = 300 + (seed_ms >> 33) % 1200;
+        let before = recorded();
         let mut child = lab.headless(None).spawn().unwrap();
-        std::thread::sleep(Duration::from_millis(wait));
+        // Each kill lands mid-run, however slowly the run starts: once it has recorded a
+        // weighing of its own, a random moment later (up to 150 ms).
+        let t0 = std::time::Instant::now();
+        while recorded() <= before {
+            assert!(
+                child.try_wait().unwrap().is_none(),
+                "run {run} ended before recording a weighing"
+            );
+            assert!(
+                t0.elapsed() < Duration::from_secs(60),
+                "run {run} recorded nothing"
+            );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        std::thread::sleep(Duration::from_millis((seed_ms >> 33) % 150));
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "run {run} finished before its kill"
+        );
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();
-        counts.push(lab.progress().map_or(0, |(_, p)| p.weighings.len()));
+        let after = recorded();
+        assert!(
+            before < after && after < lab.plan.weighings,
+            "run {run}: killed mid-run, {before} -> {after} of {} weighings",
+            lab.plan.weighings
+        );
+        counts.push(after);
     }
-    assert!(
-        counts.windows(2).all(|w| w[0] <= w[1]),
-        "weighings never disappear: {counts:?}"
-    );
     lab.run_headless(None);
     let (_, progress) = lab.progress().unwrap();
     assert_eq!(

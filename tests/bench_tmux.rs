@@ -269,12 +269,34 @@ fn bench_run_opens_the_bench_screen_weighs_resumes_after_a_kill_and_simulates() 
         std::thread::sleep(Duration::from_millis(100));
     }
     assert!(!alive(&t), "q quits");
-    // Nothing recorded twice across the kill and the reruns.
+    // Nothing recorded twice across the kill and the reruns: the four weighings are the plan's
+    // first four additions in working order, each once (its step and its source).
     let (all, _) = lab_state(&p.db, &p.plan);
-    assert_eq!(all.len(), 4);
-    let mut ids: Vec<i64> = all.iter().map(|w| w.id).collect();
-    ids.dedup();
-    assert_eq!(ids.len(), 4);
+    let additions: Vec<(String, String)> = all
+        .iter()
+        .map(|w| {
+            (
+                w.step_id.clone().unwrap_or_default(),
+                format!("{:?}", w.source),
+            )
+        })
+        .collect();
+    let mut once = additions.clone();
+    once.sort();
+    once.dedup();
+    assert_eq!(
+        once.len(),
+        additions.len(),
+        "an addition recorded twice: {additions:?}"
+    );
+    let planned: Vec<String> = read_plan(&p.plan)
+        .steps
+        .iter()
+        .flat_map(|s| s.inputs.iter().map(move |_| s.id.clone()))
+        .take(4)
+        .collect();
+    let steps: Vec<String> = additions.iter().map(|(s, _)| s.clone()).collect();
+    assert_eq!(steps, planned, "{additions:?}");
 }
 
 fn run_err(p: &Paths, db: &Path, args: &[&str]) -> String {

@@ -131,6 +131,97 @@ fn shipped_measurements_agree_with_a_fresh_monte_carlo() {
 }
 
 #[test]
+fn every_shipped_sample_and_band_agrees_with_a_fresh_monte_carlo_profile() {
+    // Every sample, every band: the shipped reflectance and radial profile (out to 8 mm, where
+    // the profile carries most of the fit's weight) against a fresh 5000-photon Monte Carlo of
+    // the same composition through the same fibre, with other random numbers. The statistic is
+    // the mean of z^2 over a band's points, z = difference / combined standard error (about 1
+    // for a file that is what the code measures today; a stale profile, e.g. one made with
+    // another source or another thickness, is many standard errors off near the source).
+    let db = dilution::read_compact(&dilution::shipped_path(&data_dir())).unwrap();
+    let set = truth();
+    let spec = tintlab_fit::synth::MeasureSpec {
+        reflectance_photons: 5_000,
+        profile_photons: 5_000,
+        reflectance_noise_rel: 0.0,
+        profile_noise_rel: 0.0,
+        seed: 7,
+        ..dilution::spec().measure
+    };
+    let jobs: Vec<(usize, usize)> = (0..db.samples.len())
+        .flat_map(|i| (0..tintlab_model::BANDS.len()).map(move |b| (i, b)))
+        .collect();
+    let results: Vec<(String, f64, f64)> = std::thread::scope(|scope| {
+        let chunks: Vec<_> = jobs
+            .chunks(jobs.len().div_ceil(2))
+            .map(|chunk| {
+                let (db, set) = (&db, &set);
+                scope.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|&(i, b)| {
+                            let s = &db.samples[i];
+                            let band = tintlab_model::BANDS[b];
+                            let slabs = tintlab_fit::synth::slabs_of(
+                                &set.mix(&s.fractions).unwrap(),
+                                s.measurement.thickness_mm,
+                                set.eta,
+                            );
+                            let fresh = tintlab_fit::synth::mc_band(
+                                &slabs[b],
+                                &spec,
+                                7 + 10 * i as u64 + b as u64,
+                                true,
+                            )
+                            .unwrap();
+                            let shipped = s.measurement.band(band);
+                            let se_r = (fresh.reflectance_std_error.powi(2)
+                                + shipped.reflectance_std_error.unwrap_or(0.0).powi(2))
+                            .sqrt();
+                            let z_rho = (fresh.reflectance - shipped.reflectance) / se_r;
+                            let p = &shipped.profile;
+                            let se = p.std_error.as_ref().expect("shipped profile errors");
+                            let mut z2 = Vec::new();
+                            for (k, r) in fresh.r_mm.iter().enumerate() {
+                                if *r > 8.0 {
+                                    break;
+                                }
+                                let j = p
+                                    .r_mm
+                                    .iter()
+                                    .position(|x| (x - r).abs() < 1e-6)
+                                    .unwrap_or_else(|| panic!("{} {band}: no radius {r}", s.name));
+                                let d = fresh.value[k] - p.value[j];
+                                z2.push(d * d / (fresh.std_error[k].powi(2) + se[j].powi(2)));
+                            }
+                            assert!(z2.len() >= 20, "{} {band}: {} points", s.name, z2.len());
+                            let mean_z2 = z2.iter().sum::<f64>() / z2.len() as f64;
+                            (format!("{} {band}", s.name), z_rho, mean_z2)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        chunks.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(results.len(), db.samples.len() * 5);
+    let mut worst = (String::new(), 0.0f64);
+    for (what, z_rho, mean_z2) in &results {
+        assert!(
+            z_rho.abs() < 4.5,
+            "{what}: reflectance {z_rho:.1} standard errors off"
+        );
+        assert!(*mean_z2 < 3.0, "{what}: profile mean z^2 {mean_z2:.2}");
+        if *mean_z2 > worst.1 {
+            worst = (what.clone(), *mean_z2);
+        }
+    }
+    let overall = results.iter().map(|r| r.2).sum::<f64>() / results.len() as f64;
+    println!("profile mean z^2 over all samples and bands {overall:.2}, worst {worst:?}");
+    assert!(overall < 1.5, "profile mean z^2 {overall:.2}");
+}
+
+#[test]
 fn seeding_stores_every_sample_in_its_dilution_set() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("demo.sqlite");
