@@ -310,22 +310,23 @@ fn reoptimise(f: &mut Frame, area: Rect, app: &App, v: &View, reason: &str, them
         table_a,
     );
     let d = p.delta_e00_vs_plan;
+    // A re-optimisation that gains nothing over the rescaling says so on the same line, rather
+    // than offering two equal numbers as a choice.
+    let verdict = if p.no_better_than_rescaling() {
+        format!(
+            ": no better than rescaling (gain {:.2})",
+            p.gain_over_rescaling()
+        )
+    } else {
+        String::new()
+    };
     let mut lines = vec![Line::styled(
         format!(
-            "Predicted ΔE00 against the planned part: re-optimised {:.2}, declined {:.2}",
+            "Predicted ΔE00 against the planned part: re-optimised {:.2}, declined {:.2}{verdict}",
             d.proposed, d.declined
         ),
         Style::default().add_modifier(Modifier::BOLD),
     )];
-    if p.no_better_than_rescaling() {
-        lines.push(Line::styled(
-            format!(
-                "Re-optimising is no better than rescaling here (gain {:.2} ΔE00): declining gives the same colour.",
-                p.gain_over_rescaling()
-            ),
-            Style::default().fg(theme.warn()),
-        ));
-    }
     match (&p.delta_e00_vs_target, &p.target) {
         (Some(t), Some(name)) => lines.push(Line::from(format!(
             "ΔE00 against the measured {name}: planned {:.2}, re-optimised {:.2}, declined {:.2}",

@@ -283,7 +283,9 @@ fn render_help(f: &mut Frame, area: Rect, app: &App) {
         "Rebind keys in keys.toml in the data directory (or TINTLAB_KEYS). Esc or ? closes.",
     ));
     let h = (lines.len() as u16 + 2).min(area.height);
-    let w = 84.min(area.width);
+    // As wide as its longest line (keys and descriptions are never cut on a wide terminal).
+    let widest = lines.iter().map(|l| l.width()).max().unwrap_or(0) as u16;
+    let w = (widest + 2).max(84).min(area.width);
     let r = Rect {
         x: area.x + (area.width - w) / 2,
         y: area.y + (area.height - h) / 2,
