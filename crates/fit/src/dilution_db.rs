@@ -30,7 +30,7 @@ use crate::synth::{measure_by_mc, measure_by_model, slabs_of, MeasureSpec};
 /// separately (0.1 % on rho, [`MeasureSpec::reflectance_noise_rel`]); the paper's synthetic
 /// database was path-traced to convergence. At 50 000 photons the Monte Carlo's own noise on a
 /// sample's rho is several times the device's (about 0.3-0.4 %, scaled from the 0.03-0.05 % SE
-/// at 4M photons of `tests/error_budget.rs`), and the pigment fit cannot weigh the reflectances
+/// at 4M photons of `examples/error_budget.rs`), and the pigment fit cannot weigh the reflectances
 /// as much as they deserve ([`crate::distance::RELATIVE_REFLECTANCE_WEIGHT`]); at 1M the
 /// database's noise is below the device's, and the validation benchmark's recipes are
 /// measurably better (docs/validation.md). About 10 minutes of Monte Carlo for the 56-sample
