@@ -4,7 +4,11 @@
 
 pub mod bench;
 pub mod cli;
+pub mod clock;
+pub mod config;
 pub mod demo;
+pub mod errors;
 pub mod logging;
 pub mod paths;
+pub mod shipped;
 pub mod tui;

@@ -1,4 +1,4 @@
-//! Where tintlab keeps its files: the lab database, logs and the shipped data directory.
+//! Where tintlab keeps its files: the lab database, logs and the lab's data directory.
 
 use std::path::PathBuf;
 
@@ -22,11 +22,22 @@ pub fn log_file() -> PathBuf {
     data_dir().join("logs").join("tintlab.log")
 }
 
-/// The shipped `data/` directory (tables, pigment sets, band definitions). `TINTLAB_DATA`
-/// overrides it; otherwise the copy beside the sources this binary was built from.
-pub fn shipped_data_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("TINTLAB_DATA") {
-        return PathBuf::from(dir);
-    }
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data")
+/// The lab's data directory, whose files override the copies embedded in the binary (see
+/// [`crate::shipped`]): `--data-dir` or `TINTLAB_DATA` when given, else `data/` under the
+/// per-user data directory. It need not exist: then every file is the embedded one.
+pub fn lab_data_dir() -> PathBuf {
+    LAB_DATA_DIR
+        .get()
+        .cloned()
+        .flatten()
+        .unwrap_or_else(|| data_dir().join("data"))
+}
+
+/// `--data-dir` / `TINTLAB_DATA`, set once by the command line before any command runs.
+static LAB_DATA_DIR: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
+
+/// Record the data directory the command line was given (`None`: the default). Only the first
+/// call counts: the process has one data directory.
+pub fn set_lab_data_dir(dir: Option<PathBuf>) {
+    let _ = LAB_DATA_DIR.set(dir);
 }

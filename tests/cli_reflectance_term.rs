@@ -99,3 +99,67 @@ fn bad_terms_are_refused() {
     ]);
     assert!(e.contains("relative") && e.contains("absolute"), "{e}");
 }
+
+/// The recipe of the shipped example target with the shipped pigment set, with `env` set.
+fn recipe_with_env(extra: &[&str], env: &[(&str, &str)]) -> serde_json::Value {
+    let mut c = support::cli::tintlab();
+    c.args([
+        "recipe",
+        "data/examples/measurement.json",
+        "--pigments",
+        "data/pigments/papas2013-table1.json",
+        "--json",
+    ])
+    .args(extra);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn the_weight_is_an_option_recorded_where_it_acts() {
+    let default = recipe_with_env(&[], &[]);
+    assert_eq!(default["reflectance_term"], "relative", "{default}");
+    assert_eq!(default["reflectance_weight"], 2.0, "{default}");
+    let heavy = recipe_with_env(&["--reflectance-weight", "50"], &[]);
+    assert_eq!(heavy["reflectance_weight"], 50.0, "{heavy}");
+    assert_ne!(
+        heavy["fractions"], default["fractions"],
+        "w0 50 weighs the reflectance 25 times more: the recipe moves"
+    );
+    let absolute = recipe_with_env(&["--reflectance-term", "absolute"], &[]);
+    assert_eq!(absolute["reflectance_weight"], 1.0, "{absolute}");
+    for bad in ["0", "-1", "nan", "inf"] {
+        let e = fails(&[
+            "recipe",
+            "data/examples/measurement.json",
+            "--pigments",
+            "data/pigments/papas2013-table1.json",
+            &format!("--reflectance-weight={bad}"),
+        ]);
+        assert!(e.contains("reflectance"), "{bad}: {e}");
+    }
+}
+
+#[test]
+fn the_old_environment_knobs_change_nothing() {
+    let default = recipe_with_env(&[], &[]);
+    let knobs = [
+        ("TINTLAB_REFLECTANCE_TERM", "absolute"),
+        ("TINTLAB_REFLECTANCE_WEIGHT", "50"),
+        ("TINTLAB_RECIPE_REFLECTANCE_WEIGHT", "0.1"),
+        ("TINTLAB_LOCAL_KREG", "1"),
+        ("TINTLAB_LOCAL_FIXED", "base,white"),
+        ("TINTLAB_LOCAL_WEIGHTS", "paper"),
+    ];
+    let with_knobs = recipe_with_env(&[], &knobs);
+    assert_eq!(with_knobs["fractions"], default["fractions"]);
+    assert_eq!(with_knobs["reflectance_term"], default["reflectance_term"]);
+    assert_eq!(
+        with_knobs["reflectance_weight"],
+        default["reflectance_weight"]
+    );
+}

@@ -24,7 +24,7 @@ fn truth() -> PigmentSet {
 #[ignore]
 fn regenerate() {
     let db = dilution::generate(&data_dir(), &truth()).unwrap();
-    dilution::write_compact(&db, &dilution::shipped_path(&data_dir())).unwrap();
+    dilution::write_compact(&db, &data_dir().join(dilution::DATABASE_FILE)).unwrap();
 }
 
 #[test]
@@ -32,7 +32,7 @@ fn shipped_database_is_the_section_6_1_design_of_the_shipped_set() {
     // Checked without the forward model (whose version may differ from the one the file was
     // designed with): the set structure, the geometric ladders, the 0.05 % white, and each
     // sample's thickness from its composition, max(20 mm, ceil(10 / smallest sigma_t)).
-    let db = dilution::read_compact(&dilution::shipped_path(&data_dir())).unwrap();
+    let db = dilution::read_compact(&data_dir().join(dilution::DATABASE_FILE)).unwrap();
     let set = truth();
     assert_eq!(db.truth.as_ref().map(|t| &t.pigments), Some(&set.pigments));
     let colours: Vec<&str> = set
@@ -88,7 +88,7 @@ fn shipped_measurements_agree_with_a_fresh_monte_carlo() {
     // One sample per set, reflectance in the blue and red bands: the shipped value (50k photons +
     // 0.1 % device noise, both in its standard error) against a fresh 20k-photon run of the same
     // composition. Tolerance: 4 combined standard errors.
-    let db = dilution::read_compact(&dilution::shipped_path(&data_dir())).unwrap();
+    let db = dilution::read_compact(&data_dir().join(dilution::DATABASE_FILE)).unwrap();
     let set = truth();
     let spec = tintlab_fit::synth::MeasureSpec {
         reflectance_photons: 20_000,
@@ -143,7 +143,7 @@ fn seeding_stores_every_sample_in_its_dilution_set() {
         },
     )
     .unwrap();
-    let db = dilution::read_compact(&dilution::shipped_path(&data_dir())).unwrap();
+    let db = dilution::read_compact(&data_dir().join(dilution::DATABASE_FILE)).unwrap();
     assert_eq!(summary.database_samples, db.samples.len());
     let store = tintlab_store::Store::open(&path).unwrap();
     let mut total = 0;

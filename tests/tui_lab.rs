@@ -123,6 +123,7 @@ fn import_fits_with_the_recorded_fibre() {
             m.reflectance_convention,
             Some(15.0),
             1.41,
+            tintlab_fit::distance::ReflectanceWeighting::default(),
         );
         let g = with_fibre.expect("the 1 mm fibre fit runs");
         assert!(

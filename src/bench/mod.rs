@@ -499,7 +499,7 @@ impl Runner {
             _lock: lock,
             operator: operator.to_string(),
             last_raw: String::new(),
-            data_dir: crate::paths::shipped_data_dir(),
+            data_dir: crate::paths::lab_data_dir(),
         };
         // Resumed at a stuck step: the preview again (the decision was not recorded yet).
         let effect = runner.machine.request_proposal();
@@ -518,7 +518,7 @@ impl Runner {
             Effect::None => {}
             Effect::Reoptimise(req) => {
                 let result = reopt::LabRecords::from_store(&self.store)
-                    .map_err(|e| format!("{e:#}"))
+                    .map_err(|e| crate::errors::chain_text(&e))
                     .and_then(|lab| reopt::propose(&self.data_dir, &lab, &req))
                     .map(Box::new);
                 let effect = self.machine.handle(Event::Proposal(result));
@@ -539,7 +539,7 @@ impl Runner {
             Effect::Record(c) => {
                 let ev = match self.record(&c) {
                     Ok(()) => Event::Committed,
-                    Err(e) => Event::RecordFailed(format!("{e:#}")),
+                    Err(e) => Event::RecordFailed(crate::errors::chain_text(&e)),
                 };
                 let effect = self.machine.handle(ev);
                 return self.carry_out(effect);

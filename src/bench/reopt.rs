@@ -143,7 +143,7 @@ mod tests {
 
     #[test]
     fn lookups_say_what_is_missing_and_find_what_is_there() {
-        let data = crate::paths::shipped_data_dir();
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
         let req = stuck();
         let e = propose(&data, &LabRecords::default(), &req).unwrap_err();
         assert!(e.contains("no pigment set"), "{e}");

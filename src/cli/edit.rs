@@ -232,7 +232,7 @@ fn run_preview(a: &PreviewArgs, ctx: &Context) -> Result<()> {
 fn preview_model(
     profile_model: tintlab_fit::forward::ProfileModel,
 ) -> Result<Box<dyn tintlab_fit::forward::ForwardModel>> {
-    let data = crate::paths::shipped_data_dir();
+    let data = crate::paths::lab_data_dir();
     tintlab_fit::forward::model_for(profile_model, None, &data)
         .with_context(|| format!("loading the forward model from {}", data.display()))
 }

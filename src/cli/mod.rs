@@ -18,11 +18,13 @@ mod mc;
 mod measure;
 mod pigments;
 mod plan;
+mod progress;
 mod qd;
 mod recipe;
 mod recipe_correct;
 mod replica;
 pub(crate) mod sheet;
+mod shell;
 mod simulate;
 mod stock;
 mod table;
@@ -39,6 +41,12 @@ pub struct Cli {
     /// Where to write the log (default: <data dir>/logs/tintlab.log).
     #[arg(long, global = true, env = "TINTLAB_LOG_FILE", value_name = "PATH")]
     pub log_file: Option<PathBuf>,
+
+    /// The lab's data directory: files there (tables/reflectance_tables.json,
+    /// pigments/papas2013-table1.json, ...) replace the copies built into tintlab. Default:
+    /// <data dir>/data; `tintlab info` shows which files are used.
+    #[arg(long, global = true, env = "TINTLAB_DATA", value_name = "DIR")]
+    pub data_dir: Option<PathBuf>,
 
     #[command(subcommand)]
     pub command: Option<Command>,
@@ -83,6 +91,10 @@ pub enum Command {
     Sheet(sheet::SheetArgs),
     /// The appearance editor: colour and translucency variations of a recipe within the gamut.
     Edit(edit::EditArgs),
+    /// Print a shell completion script (e.g. `source <(tintlab completions bash)`).
+    Completions(shell::CompletionsArgs),
+    /// Print the man page (roff): `tintlab man > tintlab.1`.
+    Man(shell::ManArgs),
 }
 
 /// Options every command shares.
@@ -94,6 +106,8 @@ pub struct Context {
     pub db_explicit: bool,
     /// Where this run logs (`--log-file`, or the default under the data directory).
     pub log_file: PathBuf,
+    /// The lab's defaults file (see [`crate::config`]).
+    pub config: crate::config::Config,
 }
 
 pub fn main() -> ExitCode {
@@ -109,19 +123,26 @@ pub fn main() -> ExitCode {
             };
         }
     };
+    crate::paths::set_lab_data_dir(cli.data_dir.clone());
     let log_path = cli.log_file.clone().unwrap_or_else(crate::paths::log_file);
     let _guard = crate::logging::init(&log_path);
     let ctx = Context {
         db: cli.db.clone().unwrap_or_else(crate::paths::default_db),
         db_explicit: cli.db.is_some(),
         log_file: log_path.clone(),
+        config: crate::config::Config::default(),
     };
     tracing::info!(args = ?std::env::args().collect::<Vec<_>>(), "start");
-    match run(cli, &ctx) {
+    let result = crate::config::Config::load().and_then(|config| {
+        let ctx = Context { config, ..ctx };
+        run(cli, &ctx)
+    });
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            tracing::error!("{e:#}");
-            eprintln!("error: {e:#}");
+            let text = crate::errors::chain_text(&e);
+            tracing::error!("{text}");
+            eprintln!("error: {text}");
             ExitCode::FAILURE
         }
     }
@@ -147,6 +168,8 @@ fn run(cli: Cli, ctx: &Context) -> Result<()> {
         Some(Command::Simulate(args)) => simulate::run(&args, ctx),
         Some(Command::Sheet(args)) => sheet::run(&args, ctx),
         Some(Command::Edit(args)) => edit::run(&args, ctx),
+        Some(Command::Completions(args)) => shell::completions(&args),
+        Some(Command::Man(args)) => shell::man(&args),
     }
 }
 

@@ -8,6 +8,7 @@ use anyhow::{Context as _, Result};
 use clap::{Args, Subcommand};
 use tintlab_fit::database::Database;
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
+use tintlab_fit::distance::{ReflectanceTerm, ReflectanceWeighting};
 use tintlab_fit::forward::{ForwardModel, ProfileModel, DEFAULT_PROFILE_MODEL};
 use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
 use tintlab_fit::source::DEFAULT_FIBRE_DIAMETER_MM;
@@ -99,6 +100,22 @@ pub struct ModelArgs {
     /// (rho - rho')^2). Recorded as "reflectance_term".
     #[arg(long, value_enum)]
     pub reflectance_term: Option<ReflectanceTermArg>,
+    /// The weight w0 of the reflectance term in every fit (default 2 for relative, 1 for
+    /// absolute). Recorded as "reflectance_weight".
+    #[arg(long, value_name = "W0")]
+    pub reflectance_weight: Option<f64>,
+}
+
+impl ModelArgs {
+    /// `--reflectance-term` and `--reflectance-weight` (refused unless w0 is a number > 0).
+    pub fn weighting(&self) -> Result<ReflectanceWeighting> {
+        let term = match self.reflectance_term {
+            Some(ReflectanceTermArg::Absolute) => ReflectanceTerm::Absolute,
+            Some(ReflectanceTermArg::Relative) | None => ReflectanceTerm::Relative,
+        };
+        ReflectanceWeighting::new(term, self.reflectance_weight)
+            .context("--reflectance-weight: give a number > 0")
+    }
 }
 
 /// `--reflectance-term` (see `tintlab_fit::distance::ReflectanceTerm`).
@@ -123,18 +140,9 @@ pub fn model_from(a: &ModelArgs) -> Result<Box<dyn ForwardModel>> {
         );
     }
     let fibre = (fibre_mm > 0.0).then_some(fibre_mm);
-    if let Some(t) = a.reflectance_term {
-        // Every band target the fits build reads the term from here (tintlab_fit::distance::
-        // reflectance_term). Set before any fit runs, while the CLI has one thread.
-        std::env::set_var(
-            "TINTLAB_REFLECTANCE_TERM",
-            match t {
-                ReflectanceTermArg::Relative => "relative",
-                ReflectanceTermArg::Absolute => "absolute",
-            },
-        );
-    }
-    let data = crate::paths::shipped_data_dir();
+    // Checked with the model so that a bad weight fails before any work.
+    a.weighting()?;
+    let data = crate::paths::lab_data_dir();
     tintlab_fit::forward::model_for(a.profile_model.into(), fibre, &data).with_context(|| {
         format!(
             "loading the forward model (--profile-model {}) from {}",
@@ -158,10 +166,14 @@ fn fit(a: &FitArgs) -> Result<()> {
     let opts = PigmentFitOptions {
         joint_refinement: !a.no_joint,
         max_total_fraction: a.max_total,
+        reflectance: model_args.weighting()?,
         ..PigmentFitOptions::default()
     };
-    let fit = fit_pigments(model.as_ref(), &db, &opts)
-        .with_context(|| format!("fitting pigments to {}", a.database.display()))?;
+    let progress =
+        super::progress::spinner(&format!("fitting pigments to {} samples", db.samples.len()));
+    let fit = fit_pigments(model.as_ref(), &db, &opts);
+    progress.finish_and_clear();
+    let fit = fit.with_context(|| format!("fitting pigments to {}", a.database.display()))?;
     let text = serde_json::to_string_pretty(&fit.set)? + "\n";
     std::fs::write(&a.out, text).with_context(|| format!("writing {}", a.out.display()))?;
     super::emit(a.json, &fit, || {
@@ -316,7 +328,10 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
     };
     check_extra_white(&a.extra_white, truth.max_total_fraction)?;
     let t = std::time::Instant::now();
-    let db = simulate_database(model.as_ref(), &truth, &spec)?;
+    let progress = super::progress::spinner("simulating the dilution database (Monte Carlo)");
+    let db = simulate_database(model.as_ref(), &truth, &spec);
+    progress.finish_and_clear();
+    let db = db?;
     db.write(&a.out)?;
     #[derive(serde::Serialize)]
     struct Out<'a> {
@@ -391,7 +406,8 @@ pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
     let (model_args, fibre_diameter_mm) = super::measure::model_args_for(&a.model, &m);
     let model = model_from(&model_args)?;
     let start = std::time::Instant::now();
-    let fits = tintlab_fit::sample_fit::fit_measurement(model.as_ref(), &m)
+    let weighting = model_args.weighting()?;
+    let fits = tintlab_fit::sample_fit::fit_measurement(model.as_ref(), &m, weighting)
         .with_context(|| format!("fitting {}", a.measurement.display()))?;
     #[derive(serde::Serialize)]
     struct BandOut {
@@ -411,7 +427,8 @@ pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
         measurement: String,
         thickness_mm: Option<f64>,
         profile_model: ProfileModel,
-        reflectance_term: tintlab_fit::distance::ReflectanceTerm,
+        #[serde(flatten)]
+        reflectance: ReflectanceWeighting,
         model: String,
         fibre_diameter_mm: f64,
         bands: std::collections::BTreeMap<tintlab_model::Band, BandOut>,
@@ -421,7 +438,7 @@ pub fn measure_fit(a: &MeasureFitArgs) -> Result<()> {
         measurement: m.name.clone(),
         thickness_mm: m.thickness_mm,
         profile_model: model.profile_model(),
-        reflectance_term: tintlab_fit::distance::reflectance_term(),
+        reflectance: weighting,
         model: model.name(),
         fibre_diameter_mm,
         bands: fits

@@ -36,7 +36,8 @@ pub struct PlanArgs {
     /// Pigment set JSON: recipes may only name its pigments, and its cure limit applies.
     #[arg(long, value_name = "FILE")]
     pub pigments: Option<PathBuf>,
-    /// Day for the stock expiry check, YYYY-MM-DD (default: today, UTC).
+    /// Day for the stock expiry check, YYYY-MM-DD (default: today, local date: the
+    /// rule the app and the store use for lot expiry).
     #[arg(long, value_name = "DATE")]
     pub today: Option<String>,
     /// Write the plan JSON to this file (for `tintlab bench run` and `tintlab sheet`).
@@ -80,7 +81,7 @@ pub fn run(args: &PlanArgs, ctx: &Context) -> Result<()> {
     let today = args
         .today
         .clone()
-        .unwrap_or_else(|| chrono::Utc::now().date_naive().to_string());
+        .unwrap_or_else(|| crate::clock::today().to_string());
     let req = PlanRequest {
         items: recipes
             .into_iter()

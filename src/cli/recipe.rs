@@ -68,8 +68,11 @@ pub fn run(a: &RecipeArgs, ctx: &Context) -> Result<()> {
             "--local-weights applies to the local method: add --method local (or drop it)"
         );
     }
-    let set =
-        super::recipe_correct::pigment_set(a.pigments.as_deref(), a.pigment_set.as_deref(), ctx)?;
+    let set = super::recipe_correct::pigment_set(
+        a.pigments.as_deref(),
+        crate::config::pick(a.pigment_set.as_deref(), ctx.config.pigment_set.as_deref()).as_deref(),
+        ctx,
+    )?;
     let target = super::recipe_correct::target(a.target.as_deref(), ctx)?;
     // The target's profile was seen through the fibre its measurement records (unless
     // --fibre-mm says otherwise), so the prediction must see the recipe through the same one.
@@ -78,13 +81,14 @@ pub fn run(a: &RecipeArgs, ctx: &Context) -> Result<()> {
     let opts = RecipeOptions {
         thickness_mm: a.thickness,
         max_total_fraction: a.max_total,
+        reflectance: model_args.weighting()?,
         ..RecipeOptions::default()
     };
     let result = match a.method {
         Method::Global => optimise_recipe(model.as_ref(), &set, &target, &opts)?,
         Method::Local => {
             let db = super::recipe_correct::local_database(a.database.as_deref(), &set, ctx)?;
-            let lctx = LocalContext::new(model.as_ref(), &db)?;
+            let lctx = LocalContext::new(model.as_ref(), &db, opts.reflectance)?;
             local_recipe(
                 model.as_ref(),
                 &set,

@@ -229,6 +229,7 @@ fn run_correct(a: &CorrectArgs, ctx: &Context) -> Result<()> {
             recipe: RecipeOptions {
                 thickness_mm: a.thickness,
                 max_total_fraction: a.max_total,
+                reflectance: a.model.weighting()?,
                 ..RecipeOptions::default()
             },
             ..LocalOptions::default()

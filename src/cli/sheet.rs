@@ -101,7 +101,7 @@ fn read_plan(path: &Path) -> Result<Plan> {
     })
 }
 
-fn info(c: &Common) -> Result<SheetInfo> {
+fn info(c: &Common, config: &crate::config::Config) -> Result<SheetInfo> {
     let batch = match &c.batch {
         Some(b) => b.clone(),
         None => c
@@ -115,17 +115,20 @@ fn info(c: &Common) -> Result<SheetInfo> {
         None => std::fs::metadata(&c.plan)
             .and_then(|m| m.modified())
             .map(|t| {
-                chrono::DateTime::<chrono::Utc>::from(t)
+                crate::clock::local(chrono::DateTime::<chrono::Utc>::from(t))
                     .format("%Y-%m-%d")
                     .to_string()
             })
             .unwrap_or_default(),
     };
-    let paper = c.paper.as_deref().map(Paper::parse).transpose()?;
+    let paper = crate::config::pick(c.paper.as_deref(), config.paper.as_deref())
+        .as_deref()
+        .map(Paper::parse)
+        .transpose()?;
     Ok(SheetInfo {
         batch,
         plan_date,
-        printed: chrono::Utc::now().format("%Y-%m-%d").to_string(),
+        printed: crate::clock::today().to_string(),
         maker: c.maker.clone().unwrap_or_default(),
         lots: BTreeMap::new(),
         lots_note: None,
@@ -254,7 +257,7 @@ pub(crate) fn lots_from_store(
     store: &tintlab_store::Store,
 ) -> Result<BTreeMap<String, Vec<String>>> {
     use tintlab_store::{ContainerKind, ContainerState, MaterialKind};
-    let today = chrono::Utc::now().date_naive();
+    let today = crate::clock::today();
     let lots = store.lots()?;
     let containers = store.containers()?;
     let mut out = BTreeMap::new();
@@ -289,7 +292,7 @@ pub fn run(args: &SheetArgs, ctx: &Context) -> Result<()> {
         SheetCommand::Protocol { common: c, predict } => {
             let plan = read_plan(&c.plan)?;
             let tpl = protocol_template(c)?;
-            let mut info = info(c)?;
+            let mut info = info(c, &ctx.config)?;
             predict_into(&mut info, &plan, predict, ctx)?;
             if ctx.db_explicit {
                 info.lots = lots_from_db(&plan, &ctx.db)?;
@@ -311,7 +314,7 @@ pub fn run(args: &SheetArgs, ctx: &Context) -> Result<()> {
         } => {
             let plan = read_plan(&c.plan)?;
             let tpl = protocol_template(c)?;
-            let mut info = info(c)?;
+            let mut info = info(c, &ctx.config)?;
             predict_into(&mut info, &plan, predict, ctx)?;
             let recorded = match weighings {
                 Some(p) => {
@@ -327,7 +330,7 @@ pub fn run(args: &SheetArgs, ctx: &Context) -> Result<()> {
         }
         SheetCommand::Labels(c) => {
             let plan = read_plan(&c.plan)?;
-            let info = info(c)?;
+            let info = info(c, &ctx.config)?;
             let tpl = match &c.template {
                 Some(p) => LabelTemplate::load(p)?,
                 None => LabelTemplate::builtin(info.paper.unwrap_or(Paper::A4)),

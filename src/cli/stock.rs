@@ -95,15 +95,15 @@ pub struct AddArgs {
 
 #[derive(Debug, Clone, Args)]
 pub struct Operator {
-    /// Who did it (default: $TINTLAB_OPERATOR, else $USER).
+    /// Who did it (default: $TINTLAB_OPERATOR, else the configuration's `operator`, else $USER).
     #[arg(long, env = "TINTLAB_OPERATOR")]
     pub operator: Option<String>,
 }
 
 impl Operator {
-    fn name(&self) -> String {
-        self.operator
-            .clone()
+    /// `--operator`, `TINTLAB_OPERATOR`, the configuration's `operator`, else `$USER`.
+    fn name(&self, ctx: &Context) -> String {
+        crate::config::pick(self.operator.as_deref(), ctx.config.operator.as_deref())
             .or_else(|| std::env::var("USER").ok())
             .filter(|s| !s.trim().is_empty())
             .unwrap_or_else(|| "unknown".into())
@@ -427,7 +427,7 @@ pub fn run(args: &StockArgs, ctx: &Context) -> Result<()> {
                 stable: true,
                 raw_frames: vec![],
                 balance_id: None,
-                operator: who.name(),
+                operator: who.name(ctx),
                 note: note.clone(),
             })?;
             print_warnings(&r.warnings);
@@ -518,7 +518,7 @@ fn show_text(d: &ContainerDetail) -> String {
             .as_ref()
             .map(|n| format!(" — {n}"))
             .unwrap_or_default(),
-        c.created.format("%Y-%m-%d %H:%M UTC"),
+        crate::clock::minute(c.created),
         c.made_by
             .as_ref()
             .map(|m| format!(" by {m}"))
@@ -556,7 +556,7 @@ fn show_text(d: &ContainerDetail) -> String {
     for h in &d.history {
         s.push_str(&format!(
             "  {} {:>+12.4} g  {}{}{}\n",
-            h.created.format("%Y-%m-%d %H:%M:%S"),
+            crate::clock::second(h.created),
             h.delta_g,
             h.kind,
             h.counterpart
@@ -610,7 +610,7 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
             who,
             json,
         } => {
-            let received = received.unwrap_or_else(|| chrono::Local::now().date_naive());
+            let received = received.unwrap_or_else(|| crate::clock::today());
             let new_lot = NewLot {
                 material: material.clone(),
                 lot_number: lot_number.clone(),
@@ -638,7 +638,7 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
                     Source::lot(&lot.material, &lot.lot_number),
                     Target::new_or_existing(label, ContainerKind::BaseStock),
                     *g,
-                    who.name(),
+                    who.name(ctx),
                 ))?;
                 // The expiry warning was already given for the lot itself.
                 warnings.extend(
@@ -696,7 +696,7 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
             if store.container(label).is_ok() {
                 bail!("a container labelled '{label}' already exists; a master batch needs a new label");
             }
-            let op = who.name();
+            let op = who.name(ctx);
             let rs = store.record_weighings(&[
                 NewWeighing::simple(Source::lot(material, lot), target, *pigment_g, op.clone()),
                 NewWeighing::simple(
@@ -740,8 +740,12 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
                 Some(k) => Target::new_or_existing(into, k.parse()?),
                 None => Target::existing(into),
             };
-            let r =
-                store.record_weighing(&NewWeighing::simple(source, target, *grams, who.name()))?;
+            let r = store.record_weighing(&NewWeighing::simple(
+                source,
+                target,
+                *grams,
+                who.name(ctx),
+            ))?;
             print_warnings(&r.warnings);
             let c = store.container(into)?;
             let out = RecordedOut {
@@ -775,7 +779,7 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
             let spec = NewContainer {
                 kind: kind.parse()?,
                 location: location.clone(),
-                made_by: Some(who.name()),
+                made_by: Some(who.name(ctx)),
                 note: None,
             };
             let c = store.add_container(

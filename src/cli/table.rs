@@ -36,14 +36,16 @@ pub enum TableCommand {
 
 #[derive(Debug, Args)]
 pub struct TableFileArg {
-    /// Table file to use (default: the shipped data/tables/reflectance_tables.json).
+    /// Table file to use (default: the lab data directory's tables/reflectance_tables.json, else
+    /// the embedded tables; see `tintlab info`).
     #[arg(long, value_name = "FILE")]
     pub table: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
 pub struct BuildArgs {
-    /// Directory to write reflectance_tables.json into (default: the shipped data/tables).
+    /// Directory to write reflectance_tables.json into (default: the current directory). To use
+    /// the tables, put the file in the lab's data directory's tables/ (see `tintlab info`).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Base random seed.
@@ -112,7 +114,8 @@ pub struct RefineTopArgs {
     /// The table file to refine (its grid, cells and profiles are kept).
     #[arg(long, value_name = "FILE")]
     pub base: PathBuf,
-    /// Directory to write reflectance_tables.json into (default: the shipped data/tables).
+    /// Directory to write reflectance_tables.json into (default: the current directory). To use
+    /// the tables, put the file in the lab's data directory's tables/ (see `tintlab info`).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// The convention to refine.
@@ -194,7 +197,7 @@ fn parse_convention(text: &str) -> Result<Convention, String> {
 }
 
 fn default_table_path() -> PathBuf {
-    crate::paths::shipped_data_dir()
+    crate::paths::lab_data_dir()
         .join("tables")
         .join(SHIPPED_FILE_NAME)
 }
@@ -255,18 +258,6 @@ pub fn run(args: &TableArgs, _ctx: &Context) -> Result<()> {
     }
 }
 
-fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(total as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} (eta {eta})",
-        )
-        .expect("valid template"),
-    );
-    bar.set_message(what.to_string());
-    bar
-}
-
 fn build(a: &BuildArgs) -> Result<()> {
     let spec = BuildSpec {
         seed: a.seed,
@@ -294,7 +285,7 @@ fn build(a: &BuildArgs) -> Result<()> {
     let out = out_file(a.out.as_deref())?;
     let grid = spec.grid()?;
     let conventions = if a.convention.is_some() { 1 } else { 2 };
-    let bar = progress_bar(
+    let bar = super::progress::bar(
         conventions * grid.n_albedo * grid.n_tau,
         "simulating table cells",
     );
@@ -346,7 +337,7 @@ fn refine_top(a: &RefineTopArgs) -> Result<()> {
     let base = ReflectanceTables::load(&a.base)
         .with_context(|| format!("the base table file {}", a.base.display()))?;
     let out = out_file(a.out.as_deref())?;
-    let bar = progress_bar(0, "simulating extra top nodes");
+    let bar = super::progress::bar(0, "simulating extra top nodes");
     let created = Some(chrono::Utc::now().to_rfc3339());
     let tables =
         reflectance_table::refine_top(&base, a.convention, &spec, created, &|done, total| {
@@ -381,12 +372,12 @@ fn refine_top(a: &RefineTopArgs) -> Result<()> {
     )
 }
 
-/// `DIR/reflectance_tables.json` for `--out DIR` (created if needed; default the shipped
-/// data/tables).
+/// `DIR/reflectance_tables.json` for `--out DIR` (created if needed; default the current
+/// directory: a build never writes into the installation or the source tree).
 fn out_file(out: Option<&Path>) -> Result<PathBuf> {
     let out_dir = out
         .map(Path::to_path_buf)
-        .unwrap_or_else(|| crate::paths::shipped_data_dir().join("tables"));
+        .unwrap_or_else(|| PathBuf::from("."));
     std::fs::create_dir_all(&out_dir)
         .with_context(|| format!("cannot create {}", out_dir.display()))?;
     Ok(out_dir.join(SHIPPED_FILE_NAME))
@@ -402,7 +393,7 @@ fn write_atomically(path: &Path, text: &str) -> Result<()> {
 
 fn check(a: &CheckArgs) -> Result<()> {
     let tables = load(&a.file)?;
-    let bar = progress_bar(a.samples, "re-simulating entries");
+    let bar = super::progress::bar(a.samples, "re-simulating entries");
     let report = reflectance_table::check(&tables, a.samples, a.seed, &|done, _| {
         bar.set_position(done as u64)
     })?;

@@ -36,7 +36,7 @@ pub fn run_demo(args: &DemoArgs, ctx: &Context) -> Result<()> {
         photons_per_band: args.photons.max(100),
         ..Default::default()
     };
-    let data = crate::paths::shipped_data_dir();
+    let data = crate::paths::lab_data_dir();
     if let Some(path) = &args.seed_only {
         refuse_real_lab(path, ctx)?;
         let s = demo::seed(path, &data, &opts)?;

@@ -87,11 +87,10 @@ pub fn run(args: &BenchArgs, _ctx: &Context) -> Result<()> {
 
 fn validate(a: &ValidateArgs) -> Result<()> {
     let start = std::time::Instant::now();
-    let truth_path = a
-        .truth
-        .clone()
-        .unwrap_or_else(|| crate::paths::shipped_data_dir().join("pigments/papas2013-table1.json"));
-    let truth = PigmentSet::read(&truth_path)?;
+    let truth = match &a.truth {
+        Some(path) => PigmentSet::read(path)?,
+        None => crate::shipped::pigment_set(&crate::paths::lab_data_dir())?.0,
+    };
     let chosen: ProfileModel = a.model.profile_model.into();
     let models: Vec<ProfileModel> = if a.both_models {
         vec![ProfileModel::Qd, ProfileModel::Mc]
@@ -102,6 +101,7 @@ fn validate(a: &ValidateArgs) -> Result<()> {
         anyhow::bail!("--extra-white shapes a simulated database; it cannot change --database (make that one with `simulate database --extra-white`)");
     }
     super::pigments::check_extra_white(&a.extra_white, truth.max_total_fraction)?;
+    let progress = super::progress::spinner("reading the database");
     let db = match &a.database {
         Some(p) => Database::read(p)?,
         None => {
@@ -110,6 +110,7 @@ fn validate(a: &ValidateArgs) -> Result<()> {
                 extra_white_fractions: a.extra_white.clone(),
                 ..DilutionSpec::default()
             };
+            progress.set_message("simulating the dilution database (Monte Carlo)");
             simulate_database(design.as_ref(), &truth, &spec)?
         }
     };
@@ -130,7 +131,16 @@ fn validate(a: &ValidateArgs) -> Result<()> {
         spec.profile_noise_rel = 0.0;
     }
     // The targets are measured once and shared by the models (same seeds, same noise).
+    progress.set_message(format!("measuring {} targets (Monte Carlo)", targets.len()));
     let measured = measure_targets_split(&truth, &targets, &spec, a.photons)?;
+    let weighting = a.model.weighting()?;
+    let recipe_opts = tintlab_fit::local::LocalOptions {
+        recipe: tintlab_fit::recipe::RecipeOptions {
+            reflectance: weighting,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
     let mut rows = Vec::new();
     let mut names = Vec::new();
     let mut set_names = Vec::new();
@@ -143,28 +153,39 @@ fn validate(a: &ValidateArgs) -> Result<()> {
             ..a.model.clone()
         };
         let model = super::pigments::model_from(&args)?;
-        let fit = fit_pigments(model.as_ref(), &db, &PigmentFitOptions::default())?;
+        let pigment_opts = PigmentFitOptions {
+            reflectance: weighting,
+            ..PigmentFitOptions::default()
+        };
+        progress.set_message(format!("fitting pigments ({pm})"));
+        let fit = fit_pigments(model.as_ref(), &db, &pigment_opts)?;
         let set = if a.with_truth {
             truth.clone()
         } else {
             fit.set.clone()
         };
         let ctx = LocalContext::with_fits(&db, fit.sample_fits.clone());
+        progress.set_message(format!("recipes for {} targets ({pm})", measured.len()));
         rows.extend(run_measured(
             model.as_ref(),
             &truth,
             &set,
             if a.no_local { None } else { Some(&ctx) },
             &measured,
+            &recipe_opts,
         )?);
         names.push(model.name());
         set_names.push(set.name.clone());
     }
+    progress.finish_and_clear();
     #[derive(serde::Serialize)]
     struct Out<'a> {
         profile_models: &'a [ProfileModel],
         models: &'a [String],
         pigment_sets: &'a [String],
+        /// The reflectance term of every fit (pigments and recipes).
+        #[serde(flatten)]
+        reflectance: tintlab_fit::distance::ReflectanceWeighting,
         rows: &'a [tintlab_fit::validation::ValidationRow],
         summary: Vec<tintlab_fit::validation::Summary>,
         seconds: f64,
@@ -173,6 +194,7 @@ fn validate(a: &ValidateArgs) -> Result<()> {
         profile_models: &models,
         models: &names,
         pigment_sets: &set_names,
+        reflectance: weighting,
         rows: &rows,
         summary: summarise(&rows),
         seconds: start.elapsed().as_secs_f64(),

@@ -14,7 +14,7 @@
 //! measurement, so the Pigments screen refits from the lab's own records.
 
 use std::io::{Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context as _, Result};
 use tintlab_fit::database::Database;
@@ -49,8 +49,10 @@ pub fn spec() -> DilutionSpec {
     }
 }
 
-pub fn shipped_path(data_dir: &Path) -> PathBuf {
-    data_dir.join(DATABASE_FILE)
+/// The shipped database: the lab's copy in `data_dir`, else the embedded one.
+pub fn shipped(data_dir: &Path) -> Result<Database> {
+    let (bytes, source) = crate::shipped::DEMO_DATABASE.read(data_dir)?;
+    decompress(&bytes, &source.to_string())
 }
 
 /// Simulate the database afresh (slow: Monte Carlo for every sample and band).
@@ -97,17 +99,22 @@ pub fn write_compact(db: &Database, path: &Path) -> Result<()> {
 
 /// Read a gzip-compressed database file.
 pub fn read_compact(path: &Path) -> Result<Database> {
-    let file = std::fs::File::open(path).with_context(|| {
+    let bytes = std::fs::read(path).with_context(|| {
         format!(
             "cannot open the demo dilution database {} (regenerate it: see src/demo/dilution.rs)",
             path.display()
         )
     })?;
+    decompress(&bytes, &path.display().to_string())
+}
+
+/// A gzip-compressed database JSON that came from `origin` (named in errors).
+fn decompress(bytes: &[u8], origin: &str) -> Result<Database> {
     let mut text = String::new();
-    flate2::read::GzDecoder::new(file)
+    flate2::read::GzDecoder::new(bytes)
         .read_to_string(&mut text)
-        .with_context(|| format!("{} is not a gzip-compressed JSON file", path.display()))?;
-    Database::from_json_str(&text).with_context(|| format!("in {}", path.display()))
+        .with_context(|| format!("{origin} is not a gzip-compressed JSON file"))?;
+    Database::from_json_str(&text).with_context(|| format!("in {origin}"))
 }
 
 /// The container label of a database sample.

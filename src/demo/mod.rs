@@ -107,10 +107,9 @@ pub fn seed(db: &Path, data_dir: &Path, opts: &DemoOptions) -> Result<DemoSummar
         .connection()
         .pragma_update(None, "synchronous", "OFF")
         .context("cannot configure the demo lab")?;
-    let set_path = data_dir.join("pigments").join("papas2013-table1.json");
-    let set = PigmentSet::read(&set_path)?;
-    let recipes = Recipe::read_many(&data_dir.join("recipes").join("papas2013-table2.json"))?;
-    let today = chrono::Utc::now().date_naive();
+    let (set, set_source) = crate::shipped::pigment_set(data_dir)?;
+    let (recipes, _) = crate::shipped::recipes(data_dir)?;
+    let today = crate::clock::today();
 
     // Materials and lots.
     for name in stock_pigments(&set) {
@@ -209,12 +208,15 @@ pub fn seed(db: &Path, data_dir: &Path, opts: &DemoOptions) -> Result<DemoSummar
 
     store.save_pigment_set(
         &serde_json::to_value(&set)?,
-        &format!("shipped {}", set_path.display()),
+        &format!(
+            "shipped {} ({set_source})",
+            crate::shipped::PIGMENT_SET.name
+        ),
     )?;
     for r in &recipes {
         store.save_recipe(&serde_json::to_value(r)?)?;
     }
-    let database = dilution::read_compact(&dilution::shipped_path(data_dir))?;
+    let database = dilution::shipped(data_dir)?;
     let database_samples = dilution::seed_samples(&mut store, &database, "base silicone A")?;
 
     // Targets: two Table 2 recipes and one out-of-gamut material, "measured" by Monte Carlo
@@ -306,20 +308,18 @@ fn measure_targets(
     recipes: &[Recipe],
     opts: &DemoOptions,
 ) -> Result<Vec<tintlab_measure::Measurement>> {
-    let path = data_dir.join(TARGETS_FILE);
-    if let Ok(text) = std::fs::read_to_string(&path) {
-        let shipped: ShippedTargets = serde_json::from_str(&text)
-            .with_context(|| format!("{} is not a demo targets file", path.display()))?;
-        if shipped.photons_per_band == opts.photons_per_band && shipped.seed == opts.seed {
-            return shipped
-                .targets
-                .iter()
-                .map(|t| {
-                    tintlab_measure::Measurement::from_json_str(&t.to_string())
-                        .with_context(|| format!("in {}", path.display()))
-                })
-                .collect();
-        }
+    let (text, path) = crate::shipped::DEMO_TARGETS.read_text(data_dir)?;
+    let shipped: ShippedTargets = serde_json::from_str(&text)
+        .with_context(|| format!("{path} is not a demo targets file"))?;
+    if shipped.photons_per_band == opts.photons_per_band && shipped.seed == opts.seed {
+        return shipped
+            .targets
+            .iter()
+            .map(|t| {
+                tintlab_measure::Measurement::from_json_str(&t.to_string())
+                    .with_context(|| format!("in {path}"))
+            })
+            .collect();
     }
     simulate_targets(set, recipes, opts)
 }

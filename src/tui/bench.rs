@@ -181,7 +181,8 @@ fn carry(app: &mut App, effect: MachineEffect) -> Vec<Effect> {
                 ],
                 Err(e) => {
                     app.message = Some(format!(
-                        "the decision was NOT recorded as its own row ({e:#}); the step's next weighing keeps it in its note"
+                        "the decision was NOT recorded as its own row ({}); the step's next weighing keeps it in its note",
+                        crate::errors::chain_text(&e)
                     ));
                     vec![]
                 }
@@ -215,8 +216,8 @@ fn carry(app: &mut App, effect: MachineEffect) -> Vec<Effect> {
                     ]
                 }
                 Err(e) => {
-                    app.message = Some(format!("NOT recorded: {e:#}"));
-                    feed(app, Event::RecordFailed(format!("{e:#}")))
+                    app.message = Some(format!("NOT recorded: {}", crate::errors::chain_text(&e)));
+                    feed(app, Event::RecordFailed(crate::errors::chain_text(&e)))
                 }
             }
         }
@@ -345,7 +346,7 @@ pub fn run_effect(s: &mut Session, effect: BenchEffect) -> anyhow::Result<()> {
                         }
                         text
                     })
-                    .map_err(|e| format!("{e:#}"));
+                    .map_err(|e| crate::errors::chain_text(&e));
             if let Err(e) = &result {
                 tracing::warn!("bench weighing not recorded: {e}");
             }

@@ -533,7 +533,7 @@ impl Session {
                 let db = match pig::load_database(&self.store) {
                     Ok(db) => db,
                     Err(e) => {
-                        self.app.pig.error = Some(format!("{e:#}"));
+                        self.app.pig.error = Some(crate::errors::chain_text(&e));
                         return;
                     }
                 };
@@ -556,7 +556,7 @@ impl Session {
                 if let Some(key) = selected_key(&self.app) {
                     if !self.app.meas.fits.contains_key(&key) {
                         if let Err(e) = self.run_lab_effect(LabEffect::Fit(key)) {
-                            self.app.message = Some(format!("{e:#}"));
+                            self.app.message = Some(crate::errors::chain_text(&e));
                         }
                     }
                 }

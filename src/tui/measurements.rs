@@ -205,7 +205,9 @@ pub fn fit(model: &dyn ForwardModel, m: &Measurement, progress: &Progress) -> Fi
     let t0 = std::time::Instant::now();
     progress.phase(format!("single-sample fit of {}", m.name), 0);
     let mut bands = BTreeMap::new();
-    match fit_measurement(model, m) {
+    // The app fits with the default reflectance term (the CLI's `measure fit` offers the others).
+    let weighting = tintlab_fit::distance::ReflectanceWeighting::default();
+    match fit_measurement(model, m, weighting) {
         Ok(fits) => {
             for (band, f) in fits {
                 bands.insert(band, curve(model, m, band, f));
@@ -221,6 +223,7 @@ pub fn fit(model: &dyn ForwardModel, m: &Measurement, progress: &Progress) -> Fi
                     m.reflectance_convention,
                     m.thickness_mm,
                     m.eta,
+                    weighting,
                 )
                 .map_err(|be| be.to_string())
                 .and_then(|f| curve(model, m, band, f));

@@ -57,8 +57,8 @@ pub fn open_session(db: &Path) -> Result<Session> {
         store,
         load_keymap()?,
         view::truecolor_from_env(),
-        chrono::Local::now().date_naive(),
-        crate::paths::shipped_data_dir(),
+        crate::clock::today(),
+        crate::paths::lab_data_dir(),
     )
 }
 

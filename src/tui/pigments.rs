@@ -159,6 +159,8 @@ pub fn quality(
             let target = BandTarget::from_band(
                 s.measurement.band(*band),
                 s.measurement.reflectance_convention,
+                // Eq. 7's total is shown, not a solver's weighted sum: any weighting does.
+                tintlab_fit::distance::ReflectanceWeighting::default(),
             )
             .map_err(|e| format!("sample {} band {band}: {e}", s.name))?;
             distance[b] = target

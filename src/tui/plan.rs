@@ -439,7 +439,7 @@ fn print_job(s: &Session, name: &str, plan: Plan) -> Result<Job<PlanOutcome>> {
     Ok(Job::spawn(format!("printing {name}"), move || {
         PlanOutcome::Printed(
             write_sheets(&dir, &name, &plan, info, set.as_ref(), &data_dir)
-                .map_err(|e| format!("{e:#}")),
+                .map_err(|e| crate::errors::chain_text(&e)),
         )
     }))
 }

@@ -70,8 +70,8 @@ impl Session {
     pub fn dispatch(&mut self, action: Action) {
         for effect in self.app.apply(action) {
             if let Err(e) = self.run_effect(effect) {
-                self.app.message = Some(format!("{e:#}"));
-                tracing::warn!("{e:#}");
+                self.app.message = Some(crate::errors::chain_text(&e));
+                tracing::warn!("{}", crate::errors::chain_text(&e));
             }
         }
     }

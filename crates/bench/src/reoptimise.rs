@@ -241,7 +241,12 @@ fn target_lab(ctx: &Context<'_>, m: &Measurement) -> Result<Lab, ReoptimiseError
                 .reflectance;
         }
     } else {
-        let fits = tintlab_fit::sample_fit::fit_measurement(ctx.model, m).map_err(failed)?;
+        let fits = tintlab_fit::sample_fit::fit_measurement(
+            ctx.model,
+            m,
+            tintlab_fit::distance::ReflectanceWeighting::default(),
+        )
+        .map_err(failed)?;
         for (k, b) in BANDS.iter().enumerate() {
             let f = &fits[b];
             let slab = SlabBand {

@@ -92,11 +92,23 @@ fn bench(c: &mut Criterion) {
         )
         .unwrap();
         let sample = &db.samples[3].measurement;
-        let ctx = LocalContext::new(model.as_ref(), &db).unwrap();
+        let ctx = LocalContext::new(
+            model.as_ref(),
+            &db,
+            tintlab_fit::distance::ReflectanceWeighting::default(),
+        )
+        .unwrap();
         let mut g = c.benchmark_group(format!("fit_{pm}"));
         g.sample_size(10);
         g.bench_function("single_sample_fit_5_bands", |b| {
-            b.iter(|| fit_measurement(model.as_ref(), sample).unwrap())
+            b.iter(|| {
+                fit_measurement(
+                    model.as_ref(),
+                    sample,
+                    tintlab_fit::distance::ReflectanceWeighting::default(),
+                )
+                .unwrap()
+            })
         });
         g.bench_function("global_recipe", |b| {
             b.iter(|| {

@@ -30,7 +30,7 @@ use tintlab_measure::{BandMeasurement, Measurement};
 use tintlab_model::{Band, PigmentSet, BANDS};
 
 use crate::database::{Database, DatabaseSample};
-use crate::distance::{BandTarget, Distance};
+use crate::distance::{BandTarget, Distance, ReflectanceWeighting};
 use crate::error::{FitError, Result};
 use crate::forward::{ForwardModel, SlabBand};
 use crate::local::{local_recipe, LocalContext, LocalOptions};
@@ -181,7 +181,14 @@ pub fn measured_distance(
                 other.name, target.name, t.fit_range.r0_mm, t.fit_range.r1_mm
             )));
         }
-        let bt = BandTarget::new(rr, tv, t.reflectance, target.reflectance_convention)?;
+        // Eq. 7's two parts are compared, not a solver's weighted sum: any weighting does.
+        let bt = BandTarget::new(
+            rr,
+            tv,
+            t.reflectance,
+            target.reflectance_convention,
+            ReflectanceWeighting::default(),
+        )?;
         out.insert(band, bt.distance_parts(&ov, o.reflectance));
     }
     Ok(out)
@@ -220,7 +227,12 @@ fn model_vs(
         .iter()
         .enumerate()
         .map(|(b, band)| {
-            let t = BandTarget::from_band(m.band(*band), m.reflectance_convention)?;
+            // Eq. 7's two parts (unweighted): any weighting does.
+            let t = BandTarget::from_band(
+                m.band(*band),
+                m.reflectance_convention,
+                ReflectanceWeighting::default(),
+            )?;
             Ok((*band, t.distance_of(model, &slabs[b])?))
         })
         .collect()
@@ -276,7 +288,7 @@ pub fn diagnose(
     let slabs = slabs_for(set, &replica.fractions, m.thickness_mm, m.eta)?;
     let err = model_vs(model, &slabs, m)?;
     let vs_target = measured_distance(target, m)?;
-    let own = fit_measurement(model, m)?;
+    let own = fit_measurement(model, m, opts.local.recipe.reflectance)?;
     let tol = &opts.tolerance;
     BANDS
         .iter()
@@ -439,7 +451,7 @@ pub fn correct_recipe(
         measurement: m.clone(),
     });
     let db = Database::new("lab samples and replicas", samples);
-    let mut ctx = LocalContext::new(model, &db)?;
+    let mut ctx = LocalContext::new(model, &db, opts.local.recipe.reflectance)?;
     for (m, s) in db.samples.iter().enumerate() {
         if s.name != replica.name && !earlier_replicas.contains(&s.name) {
             for z in ctx.confidences.iter_mut() {

@@ -160,6 +160,8 @@ fn distinguishable(
             py.profile.clone(),
             py.reflectance,
             ReflectanceConvention::Device45_0,
+            // Only the profile term is compared here.
+            crate::distance::ReflectanceWeighting::default(),
         )?;
         profile |= t.distance_parts(&px.profile, px.reflectance).profile >= spec.min_profile_change;
     }

@@ -34,8 +34,8 @@ pub struct BandTarget {
     pub reflectance: f64,
     pub convention: ReflectanceConvention,
     /// Weight of the reflectance term in the residuals the solvers minimise:
-    /// F_solver = E + weight (rho - rho')^2. Set from [`ReflectanceTerm`] when the target is made
-    /// (relative: weight = w0 / rho'^2).
+    /// F_solver = E + weight (rho - rho')^2. Set from the fit's [`ReflectanceWeighting`] when the
+    /// target is made (relative: weight = w0 / rho'^2).
     pub reflectance_weight: f64,
 }
 
@@ -66,28 +66,18 @@ pub const PAPER_REFLECTANCE_WEIGHT: f64 = 1.0;
 /// recovery grid still passes.
 pub const RELATIVE_REFLECTANCE_WEIGHT: f64 = 2.0;
 
-/// The recipe's own w0 of the relative term (eq. 14, also inside local refinement). Session 6
-/// raised it to 2 while the sample and pigment fits kept 0.5; session 7 raised theirs to the same
-/// 2 ([`RELATIVE_REFLECTANCE_WEIGHT`]), and this stays a constant of its own so that the knob
-/// `TINTLAB_RECIPE_REFLECTANCE_WEIGHT` can still move the recipes alone.
-///
-/// Why larger than 0.5: a recipe is judged by its reflectance, and the target's profile carries
-/// measurement noise the recipe would otherwise trade reflectance for. Session 6 (fitted sets,
-/// 50 000-photon extra-white database, pigment fits at 0.5): w0 2 gave 0.122 % / 0.112 % (seeds
-/// 1 / 2) against 0.137 % / 0.135 % at 0.5, flat from 2 to 5.
-pub const RECIPE_RELATIVE_REFLECTANCE_WEIGHT: f64 = 2.0;
-
 /// Below this the measured reflectance is treated as this for the relative term's weight (a
 /// black sample's rho' of ~0 must not give an unbounded weight).
 const RELATIVE_FLOOR: f64 = 1e-3;
 
 /// How eq. 7's reflectance term is weighted in every fit (sample, pigment, recipe).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ReflectanceTerm {
     /// The paper's eq. 7: (rho - rho')^2.
     Absolute,
     /// w0 ((rho - rho')/rho')^2 with [`RELATIVE_REFLECTANCE_WEIGHT`] (the default; see there).
+    #[default]
     Relative,
 }
 
@@ -132,42 +122,61 @@ impl std::fmt::Display for ReflectanceTerm {
     }
 }
 
-/// The term every new target uses: `TINTLAB_REFLECTANCE_TERM` (`relative` or `absolute`; the
-/// commands' `--reflectance-term` sets it) or [`ReflectanceTerm::Relative`].
-pub fn reflectance_term() -> ReflectanceTerm {
-    std::env::var("TINTLAB_REFLECTANCE_TERM")
-        .ok()
-        .and_then(|v| ReflectanceTerm::parse(v.trim()).ok())
-        .unwrap_or(ReflectanceTerm::Relative)
+/// How a fit weights the reflectance term: the term and its weight w0 (F_solver = E + w0 term).
+/// A field of every fit's options (sample, pigment, recipe, poured-mix); recorded with results as
+/// `reflectance_term` and `reflectance_weight`.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ReflectanceWeighting {
+    #[serde(rename = "reflectance_term")]
+    pub term: ReflectanceTerm,
+    /// w0; the term's default is [`ReflectanceTerm::default_w0`].
+    #[serde(rename = "reflectance_weight")]
+    pub w0: f64,
 }
 
-/// The weight w0 new targets get: `TINTLAB_REFLECTANCE_WEIGHT` if set (an experiment knob), else
-/// the term's default.
-pub fn default_reflectance_weight() -> f64 {
-    std::env::var("TINTLAB_REFLECTANCE_WEIGHT")
-        .ok()
-        .and_then(|v| v.parse::<f64>().ok())
-        .filter(|w| w.is_finite() && *w > 0.0)
-        .unwrap_or_else(|| reflectance_term().default_w0())
+impl Default for ReflectanceWeighting {
+    fn default() -> Self {
+        ReflectanceWeighting::for_term(ReflectanceTerm::default())
+    }
 }
 
-/// The w0 of the recipe's band targets (eq. 14, also inside local refinement), the pigment and
-/// sample fits keeping [`default_reflectance_weight`]: `TINTLAB_RECIPE_REFLECTANCE_WEIGHT=W0` if
-/// set (an experiment knob of the validation's error budget), else
-/// [`RECIPE_RELATIVE_REFLECTANCE_WEIGHT`] with the relative term, or `None` (the targets'
-/// own weight) with the paper's absolute one or when `TINTLAB_REFLECTANCE_WEIGHT` sets every fit's.
-pub fn recipe_reflectance_weight() -> Option<f64> {
-    let knob = |name: &str| {
-        std::env::var(name)
-            .ok()
-            .and_then(|v| v.parse::<f64>().ok())
-            .filter(|w| w.is_finite() && *w > 0.0)
-    };
-    knob("TINTLAB_RECIPE_REFLECTANCE_WEIGHT").or_else(|| {
-        (reflectance_term() == ReflectanceTerm::Relative
-            && knob("TINTLAB_REFLECTANCE_WEIGHT").is_none())
-        .then_some(RECIPE_RELATIVE_REFLECTANCE_WEIGHT)
-    })
+impl ReflectanceWeighting {
+    /// `term` with its default w0.
+    pub fn for_term(term: ReflectanceTerm) -> Self {
+        ReflectanceWeighting {
+            term,
+            w0: term.default_w0(),
+        }
+    }
+
+    /// `term` with weight `w0` (its default when `None`); w0 must be finite and > 0.
+    pub fn new(term: ReflectanceTerm, w0: Option<f64>) -> Result<Self> {
+        let w = ReflectanceWeighting {
+            term,
+            w0: w0.unwrap_or_else(|| term.default_w0()),
+        };
+        w.check()?;
+        Ok(w)
+    }
+
+    /// Refuse a weight that is not a finite number > 0.
+    pub fn check(&self) -> Result<()> {
+        if self.w0.is_finite() && self.w0 > 0.0 {
+            Ok(())
+        } else {
+            Err(FitError::Invalid(format!(
+                "reflectance weight {} must be a finite number > 0 (default {} for the {} term)",
+                self.w0,
+                self.term.default_w0(),
+                self.term
+            )))
+        }
+    }
+
+    /// The solver weight of a target with measured reflectance `rho`.
+    pub fn weight(&self, rho: f64) -> f64 {
+        self.term.weight(self.w0, rho)
+    }
 }
 
 /// Trapezoid weights over the (increasing) radii, normalised to sum to one.
@@ -193,11 +202,12 @@ impl BandTarget {
     pub fn from_band(
         band: &BandMeasurement,
         convention: ReflectanceConvention,
+        weighting: ReflectanceWeighting,
     ) -> Result<BandTarget> {
         let (r, v) = band
             .profile
             .points_in(band.fit_range.r0_mm, band.fit_range.r1_mm);
-        Self::new(r, v, band.reflectance, convention)
+        Self::new(r, v, band.reflectance, convention, weighting)
     }
 
     /// From explicit points (already restricted to the fit range).
@@ -206,7 +216,9 @@ impl BandTarget {
         value: Vec<f64>,
         reflectance: f64,
         convention: ReflectanceConvention,
+        weighting: ReflectanceWeighting,
     ) -> Result<BandTarget> {
+        weighting.check()?;
         if r_mm.len() < 3 || r_mm.len() != value.len() {
             return Err(FitError::Invalid(format!(
                 "a profile fit range needs at least 3 points (got {}); widen the fit range",
@@ -233,8 +245,7 @@ impl BandTarget {
             cube_roots,
             reflectance,
             convention,
-            reflectance_weight: reflectance_term()
-                .weight(default_reflectance_weight(), reflectance),
+            reflectance_weight: weighting.weight(reflectance),
         })
     }
 
@@ -372,6 +383,7 @@ mod tests {
             v.to_vec(),
             0.5,
             ReflectanceConvention::Device45_0,
+            ReflectanceWeighting::default(),
         )
         .unwrap()
     }
@@ -413,9 +425,14 @@ mod tests {
         let r: Vec<f64> = (0..40).map(|i| 1.0 + 0.25 * i as f64).collect();
         let v: Vec<f64> = r.iter().map(|r| (-0.8 * r).exp() / r).collect();
         for rho in [0.5, 0.03] {
-            let mut t =
-                BandTarget::new(r.clone(), v.clone(), rho, ReflectanceConvention::Device45_0)
-                    .unwrap();
+            let mut t = BandTarget::new(
+                r.clone(),
+                v.clone(),
+                rho,
+                ReflectanceConvention::Device45_0,
+                ReflectanceWeighting::default(),
+            )
+            .unwrap();
             t.reflectance_weight = ReflectanceTerm::Relative.weight(0.5, rho);
             let mut out = vec![0.0; t.residual_len()];
             // 1 % too bright: the residual is sqrt(w0) * 0.01 whatever rho' is.

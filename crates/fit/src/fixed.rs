@@ -129,10 +129,17 @@ pub fn predicted_targets(
             let slab =
                 SlabBand::from_coefficients(mix.sigma_s[b], mix.sigma_a[b], thickness_mm, set.eta);
             let p = model.predict(&slab, convention, r_mm)?;
-            let mut t = BandTarget::new(r_mm.to_vec(), p.profile, p.reflectance, convention)?;
-            t.reflectance_weight = crate::distance::reflectance_term()
-                .weight(PREDICTED_TARGET_REFLECTANCE_WEIGHT, t.reflectance);
-            Ok(t)
+            let weighting = crate::distance::ReflectanceWeighting {
+                term: crate::distance::ReflectanceTerm::Relative,
+                w0: PREDICTED_TARGET_REFLECTANCE_WEIGHT,
+            };
+            BandTarget::new(
+                r_mm.to_vec(),
+                p.profile,
+                p.reflectance,
+                convention,
+                weighting,
+            )
         })
         .collect()
 }

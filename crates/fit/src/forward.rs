@@ -376,8 +376,8 @@ pub const SHIPPED_TABLE: &str = "tables/reflectance_tables.json";
 pub const PROFILE_TABLE: &str = "tables/profile_tables.json";
 
 /// The default forward model ([`DEFAULT_PROFILE_MODEL`] through the device's 1 mm fibre) with the
-/// shipped tables from `data_dir` when they exist, otherwise QD with the QD-total stand-in for the
-/// table (its name says so).
+/// reflectance tables of `data_dir` (see [`tables_in`]: the lab's file there, else the embedded
+/// copy).
 pub fn default_model(data_dir: &std::path::Path) -> Result<Box<dyn ForwardModel>> {
     default_model_with_fibre(data_dir, crate::source::DEFAULT_FIBRE_DIAMETER_MM)
 }
@@ -389,24 +389,16 @@ pub fn default_model_with_fibre(
     fibre_diameter_mm: f64,
 ) -> Result<Box<dyn ForwardModel>> {
     let fibre = (fibre_diameter_mm > 0.0).then_some(fibre_diameter_mm);
-    let path = data_dir.join(SHIPPED_TABLE);
-    if path.exists() {
-        // Tables without radial profiles (`table build --no-profiles`, older files) cannot carry
-        // the Monte Carlo profile model: fall back to QD rather than fail every command (the
-        // model's name, recorded in results, says which one ran).
-        let has_profiles =
-            data_dir.join(PROFILE_TABLE).exists() || load_tables(&path)?.profiles().is_ok();
-        let model = match DEFAULT_PROFILE_MODEL {
-            ProfileModel::Mc if !has_profiles => ProfileModel::Qd,
-            m => m,
-        };
-        model_for(model, fibre, data_dir)
-    } else {
-        Ok(Box::new(
-            QdWithTable::new(QdTotalReflectance::default())
-                .with_source(ProfileSource::fibre(fibre)?),
-        ))
-    }
+    // Tables without radial profiles (`table build --no-profiles`, older files) cannot carry
+    // the Monte Carlo profile model: fall back to QD rather than fail every command (the
+    // model's name, recorded in results, says which one ran).
+    let has_profiles =
+        data_dir.join(PROFILE_TABLE).exists() || tables_in(data_dir)?.profiles().is_ok();
+    let model = match DEFAULT_PROFILE_MODEL {
+        ProfileModel::Mc if !has_profiles => ProfileModel::Qd,
+        m => m,
+    };
+    model_for(model, fibre, data_dir)
 }
 
 /// The profile model the commands use unless told otherwise: `Mc`, because the validation
@@ -425,14 +417,7 @@ pub fn model_for(
     data_dir: &std::path::Path,
 ) -> Result<Box<dyn ForwardModel>> {
     let source = ProfileSource::fibre(fibre_diameter_mm)?;
-    let path = data_dir.join(SHIPPED_TABLE);
-    if !path.exists() {
-        return Err(FitError::Invalid(format!(
-            "the reflectance tables {} are missing; reinstall the data directory or build them with `tintlab table build`",
-            path.display()
-        )));
-    }
-    let tables = load_tables(&path)?;
+    let tables = tables_in(data_dir)?;
     Ok(match profile_model {
         ProfileModel::Qd => {
             Box::new(QdWithTable::new(McTableReflectance { tables }).with_source(source))
@@ -451,6 +436,33 @@ pub fn model_for(
             Box::new(m.with_source(source))
         }
     })
+}
+
+/// The reflectance tables of a data directory: `data_dir/`[`SHIPPED_TABLE`] when the lab keeps
+/// its own file there (tables it built with `tintlab table build`), else the copy embedded in the
+/// binary ([`tintlab_optics::reflectance_table::shipped`]). The model's name and the tables'
+/// metadata, recorded with results, say which tables ran.
+pub fn tables_in(
+    data_dir: &std::path::Path,
+) -> Result<std::sync::Arc<tintlab_optics::reflectance_table::ReflectanceTables>> {
+    let path = data_dir.join(SHIPPED_TABLE);
+    if path.exists() {
+        return load_tables(&path);
+    }
+    embedded_tables()
+}
+
+/// The embedded tables, shared like the loaded ones.
+fn embedded_tables() -> Result<std::sync::Arc<tintlab_optics::reflectance_table::ReflectanceTables>>
+{
+    use std::sync::{Arc, OnceLock};
+    type Tables = tintlab_optics::reflectance_table::ReflectanceTables;
+    static EMBEDDED: OnceLock<Arc<Tables>> = OnceLock::new();
+    if let Some(t) = EMBEDDED.get() {
+        return Ok(t.clone());
+    }
+    let t = Arc::new(tintlab_optics::reflectance_table::shipped()?.clone());
+    Ok(EMBEDDED.get_or_init(|| t).clone())
 }
 
 /// A table file, loaded once per process and shared: loading and preparing the shipped tables
@@ -483,7 +495,10 @@ fn load_tables(
     Ok(t)
 }
 
-/// The workspace's `data/` directory (for tests and benches).
+/// The workspace's `data/` directory in the source tree (for tests and benches only: the
+/// `workspace-data` feature, which the crates' dev-dependencies turn on; the app never reads the
+/// source tree).
+#[cfg(any(test, feature = "workspace-data"))]
 pub fn workspace_data_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data")
 }

@@ -35,11 +35,11 @@ pub struct LocalOptions {
     pub max_rounds: usize,
     pub k_reg: f64,
     /// Pigments (or `base`) whose coefficients the weighted fits keep at the global set's
-    /// (`TINTLAB_LOCAL_FIXED=base,white`, an experiment knob; empty is the paper's eq. 15, every
+    /// (e.g. `base`, `white`; empty is the paper's eq. 15, every
     /// pigment free).
     pub fixed: Vec<String>,
-    /// Which factors of eq. 16 make the weights; `None` takes `TINTLAB_LOCAL_WEIGHTS` if set
-    /// (an experiment knob), else the forward model's default ([`LocalWeights::for_model`]).
+    /// Which factors of eq. 16 make the weights; `None`: the forward model's default
+    /// ([`LocalWeights::for_model`]).
     pub weights: Option<LocalWeights>,
     pub recipe: RecipeOptions,
 }
@@ -71,15 +71,10 @@ impl LocalWeights {
         }
     }
 
-    /// `opts.weights`, else `TINTLAB_LOCAL_WEIGHTS`, else [`LocalWeights::for_model`].
-    pub fn resolve(opts: &LocalOptions, model: ProfileModel) -> Result<LocalWeights> {
-        if let Some(w) = opts.weights {
-            return Ok(w);
-        }
-        match std::env::var("TINTLAB_LOCAL_WEIGHTS") {
-            Ok(v) => v.parse(),
-            Err(_) => Ok(LocalWeights::for_model(model)),
-        }
+    /// `opts.weights`, else [`LocalWeights::for_model`].
+    pub fn resolve(opts: &LocalOptions, model: ProfileModel) -> LocalWeights {
+        opts.weights
+            .unwrap_or_else(|| LocalWeights::for_model(model))
     }
 
     pub fn as_str(&self) -> &'static str {
@@ -107,18 +102,8 @@ impl Default for LocalOptions {
     fn default() -> Self {
         LocalOptions {
             max_rounds: 5,
-            k_reg: std::env::var("TINTLAB_LOCAL_KREG")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(1e-4),
-            fixed: std::env::var("TINTLAB_LOCAL_FIXED")
-                .map(|v| {
-                    v.split(',')
-                        .filter(|x| !x.is_empty())
-                        .map(str::to_string)
-                        .collect()
-                })
-                .unwrap_or_default(),
+            k_reg: 1e-4,
+            fixed: Vec::new(),
             weights: None,
             recipe: RecipeOptions::default(),
         }
@@ -158,13 +143,18 @@ pub struct LocalContext<'a> {
 }
 
 impl<'a> LocalContext<'a> {
-    pub fn new(model: &dyn ForwardModel, db: &'a Database) -> Result<Self> {
+    /// The database's sample fits (section 6.2) with `weighting`, and their confidences.
+    pub fn new(
+        model: &dyn ForwardModel,
+        db: &'a Database,
+        weighting: crate::distance::ReflectanceWeighting,
+    ) -> Result<Self> {
         db.validate()?;
         let sample_fits: Vec<BTreeMap<Band, BandFit>> = db
             .samples
             .par_iter()
             .map(|s| {
-                fit_measurement(model, &s.measurement)
+                fit_measurement(model, &s.measurement, weighting)
                     .map_err(|e| FitError::Solver(format!("sample '{}': {e}", s.name)))
             })
             .collect::<Result<_>>()?;
@@ -219,7 +209,7 @@ pub fn local_recipe(
             opts.k_reg
         )));
     }
-    let weighting = LocalWeights::resolve(opts, model.profile_model())?;
+    let weighting = LocalWeights::resolve(opts, model.profile_model());
     let mut order: Vec<String> = names.iter().map(|s| s.to_string()).collect();
     order.push(PigmentSet::BASE.to_string());
     if let Some(p) = opts.fixed.iter().find(|p| !order.contains(p)) {
@@ -289,7 +279,14 @@ pub fn local_recipe(
                     .iter()
                     .map(|x| if wmax > 0.0 { x / wmax } else { 0.0 } + opts.k_reg)
                     .collect();
-                let rows = rows_for(ctx.db, &conc, &all, *band, Some(&weights))?;
+                let rows = rows_for(
+                    ctx.db,
+                    &conc,
+                    &all,
+                    *band,
+                    Some(&weights),
+                    opts.recipe.reflectance,
+                )?;
                 let mut stages = Vec::new();
                 run_stage(
                     model,

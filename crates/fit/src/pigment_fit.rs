@@ -66,9 +66,10 @@ pub struct PigmentFit {
     pub model: String,
     /// The forward model's profile shape (`qd` or `mc`, issue 12).
     pub profile_model: ProfileModel,
-    /// How eq. 13 weighed each sample's reflectance against its profile (`relative` or
-    /// `absolute`, see `distance`).
-    pub reflectance_term: crate::distance::ReflectanceTerm,
+    /// How eq. 13 weighed each sample's reflectance against its profile (`reflectance_term`:
+    /// `relative` or `absolute`, and `reflectance_weight` w0; see `distance`).
+    #[serde(flatten)]
+    pub reflectance: crate::distance::ReflectanceWeighting,
     /// Per-sample individual fits (section 6.2), in database order.
     #[serde(skip)]
     pub sample_fits: Vec<BTreeMap<Band, BandFit>>,
@@ -82,6 +83,8 @@ pub struct PigmentFitOptions {
     /// eta and cure limit written into the set.
     pub eta: f64,
     pub max_total_fraction: f64,
+    /// The reflectance term of the sample fits and of eq. 13.
+    pub reflectance: crate::distance::ReflectanceWeighting,
 }
 
 impl Default for PigmentFitOptions {
@@ -91,6 +94,7 @@ impl Default for PigmentFitOptions {
             max_iterations: 60,
             eta: 1.41,
             max_total_fraction: 0.05,
+            reflectance: crate::distance::ReflectanceWeighting::default(),
         }
     }
 }
@@ -212,7 +216,7 @@ pub fn fit_pigments(
         .samples
         .par_iter()
         .map(|s| {
-            fit_measurement(model, &s.measurement)
+            fit_measurement(model, &s.measurement, opts.reflectance)
                 .map_err(|e| FitError::Solver(format!("sample '{}': {e}", s.name)))
         })
         .collect::<Result<_>>()?;
@@ -243,7 +247,7 @@ pub fn fit_pigments(
         units: "1/mm per unit mass fraction".into(),
         max_total_fraction: opts.max_total_fraction,
         pigments,
-        source: Some(format!("tintlab-fit global pigment fit (paper section 6.3, eq. 13) of database '{}' ({} samples), model {}", db.name, db.samples.len(), model.name())),
+        source: Some(format!("tintlab-fit global pigment fit (paper section 6.3, eq. 13) of database '{}' ({} samples), model {}, reflectance term {} with w0 {}", db.name, db.samples.len(), model.name(), opts.reflectance.term, opts.reflectance.w0)),
     };
     let z: Vec<Vec<f64>> = BANDS
         .iter()
@@ -287,7 +291,7 @@ pub fn fit_pigments(
         seconds: start.elapsed().as_secs_f64(),
         model: model.name(),
         profile_model: model.profile_model(),
-        reflectance_term: crate::distance::reflectance_term(),
+        reflectance: opts.reflectance,
         sample_fits,
     })
 }
@@ -299,12 +303,13 @@ pub fn rows_for(
     idx: &[usize],
     band: Band,
     weights: Option<&[f64]>,
+    weighting: crate::distance::ReflectanceWeighting,
 ) -> Result<Vec<Row>> {
     idx.iter()
         .map(|&i| {
             let m = &db.samples[i].measurement;
             Ok(Row {
-                target: BandTarget::from_band(m.band(band), m.reflectance_convention)?,
+                target: BandTarget::from_band(m.band(band), m.reflectance_convention, weighting)?,
                 thickness_mm: m.thickness_mm,
                 eta: m.eta,
                 concentrations: conc[i].clone(),
@@ -363,7 +368,7 @@ fn fit_band(
     let base0 = (is.max(1e-4), ia.max(1e-5));
     coef[plan.base] = base0;
     coef[plan.white] = ((is + ks).max(1.0), (ia + ka).max(0.0));
-    let rows = rows_for(db, conc, &plan.white_rows, band, None)?;
+    let rows = rows_for(db, conc, &plan.white_rows, band, None, opts.reflectance)?;
     coef = run_stage(
         model,
         rows,
@@ -388,7 +393,7 @@ fn fit_band(
             den += c[*p] * c[*p];
         }
         coef[*p] = ((num_s / den).max(0.0), (num_a / den).max(0.0));
-        let rows = rows_for(db, conc, idx, band, None)?;
+        let rows = rows_for(db, conc, idx, band, None, opts.reflectance)?;
         coef = run_stage(
             model,
             rows,
@@ -403,7 +408,7 @@ fn fit_band(
 
     // 3. Joint refinement over everything.
     let all: Vec<usize> = (0..db.samples.len()).collect();
-    let rows = rows_for(db, conc, &all, band, None)?;
+    let rows = rows_for(db, conc, &all, band, None, opts.reflectance)?;
     if opts.joint_refinement {
         coef = run_stage(
             model,

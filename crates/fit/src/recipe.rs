@@ -59,6 +59,9 @@ pub struct RecipeOptions {
     /// Cure limit on the total pigment mass fraction (default: the pigment set's).
     pub max_total_fraction: Option<f64>,
     pub tolerance: GamutTolerance,
+    /// How eq. 14 weighs each band's reflectance against its profile.
+    #[serde(flatten)]
+    pub reflectance: crate::distance::ReflectanceWeighting,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -106,9 +109,10 @@ pub struct RecipeResult {
     pub model: String,
     /// The forward model's profile shape (`qd` or `mc`, issue 12).
     pub profile_model: ProfileModel,
-    /// How the optimiser weighed the reflectance against the profile (`relative` or `absolute`;
-    /// `distance` is eq. 7's F either way).
-    pub reflectance_term: crate::distance::ReflectanceTerm,
+    /// How the optimiser weighed the reflectance against the profile (`reflectance_term`:
+    /// `relative` or `absolute`, and `reflectance_weight` w0; `distance` is eq. 7's F either way).
+    #[serde(flatten)]
+    pub reflectance: crate::distance::ReflectanceWeighting,
     /// Local method only: eq. 14's distance after each refinement round.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub iteration_distances: Vec<f64>,
@@ -117,6 +121,7 @@ pub struct RecipeResult {
 /// Check that the target and the pigment set can be used together.
 pub fn check_inputs(target: &Measurement, set: &PigmentSet, opts: &RecipeOptions) -> Result<()> {
     set.validate()?;
+    opts.reflectance.check()?;
     if set.bands != BANDS {
         let names: Vec<&str> = set.bands.iter().map(|b| b.name()).collect();
         return Err(FitError::Invalid(format!(
@@ -258,7 +263,7 @@ pub fn optimise_recipe(
 ) -> Result<RecipeResult> {
     let start = Instant::now();
     check_inputs(target, set, opts)?;
-    let fits = fit_measurement(model, target)?;
+    let fits = fit_measurement(model, target, opts.reflectance)?;
     let max_total = opts.max_total_fraction.unwrap_or(set.max_total_fraction);
     let c0 = linear_initial(set, &fits, max_total)?;
     let mut result = with_second_starts(model, set, target, opts, &c0, &fits)?;
@@ -284,7 +289,7 @@ pub fn optimise_recipe_from(
             c0.len()
         )));
     }
-    let fits = fit_measurement(model, target)?;
+    let fits = fit_measurement(model, target, opts.reflectance)?;
     let mut result = with_second_starts(model, set, target, opts, c0, &fits)?;
     result.seconds = start.elapsed().as_secs_f64();
     Ok(result)
@@ -307,7 +312,7 @@ fn with_second_starts(
         // same amount reaches 0.05 %). An in-gamut result is kept as it is; for one out of
         // gamut, each pigment of the start alone is tried too and the lowest objective wins, so
         // the reported shortfall is the best the optimiser can find.
-        let targets = band_targets(target)?;
+        let targets = band_targets(target, opts.reflectance)?;
         let mut best = objective_of(&result, &targets);
         for alt in single_pigment_starts(c0) {
             let r = optimise_with_own_fit(model, set, target, opts, &alt, fits)?;
@@ -352,18 +357,13 @@ fn single_pigment_starts(c0: &DVector<f64>) -> Vec<DVector<f64>> {
 }
 
 /// The band targets of a measurement, in `BANDS` order.
-pub fn band_targets(target: &Measurement) -> Result<Vec<BandTarget>> {
-    let w0 = crate::distance::recipe_reflectance_weight();
+pub fn band_targets(
+    target: &Measurement,
+    weighting: crate::distance::ReflectanceWeighting,
+) -> Result<Vec<BandTarget>> {
     BANDS
         .iter()
-        .map(|b| {
-            let mut t = BandTarget::from_band(target.band(*b), target.reflectance_convention)?;
-            if let Some(w0) = w0 {
-                t.reflectance_weight =
-                    crate::distance::reflectance_term().weight(w0, t.reflectance);
-            }
-            Ok(t)
-        })
+        .map(|b| BandTarget::from_band(target.band(*b), target.reflectance_convention, weighting))
         .collect()
 }
 
@@ -375,7 +375,7 @@ pub fn optimise_from(
     opts: &RecipeOptions,
     c0: &DVector<f64>,
 ) -> Result<RecipeResult> {
-    let own = fit_measurement(model, target)?;
+    let own = fit_measurement(model, target, opts.reflectance)?;
     optimise_with_own_fit(model, set, target, opts, c0, &own)
 }
 
@@ -391,7 +391,7 @@ fn optimise_with_own_fit(
 ) -> Result<RecipeResult> {
     let max_total = opts.max_total_fraction.unwrap_or(set.max_total_fraction);
     let thickness = opts.thickness_mm.or(target.thickness_mm);
-    let targets = band_targets(target)?;
+    let targets = band_targets(target, opts.reflectance)?;
     let problem = RecipeProblem {
         model,
         bands: recipe_bands(set, &targets),
@@ -529,7 +529,7 @@ pub fn report(
         total_cap_active: false,
         model: model.name(),
         profile_model: model.profile_model(),
-        reflectance_term: crate::distance::reflectance_term(),
+        reflectance: opts.reflectance,
         iteration_distances: Vec::new(),
     })
 }

@@ -19,7 +19,7 @@ use serde::Serialize;
 use tintlab_measure::{fit_range::line_fit, BandMeasurement, Measurement, ReflectanceConvention};
 use tintlab_model::{Band, BANDS};
 
-use crate::distance::{band_residuals, BandTarget, Distance};
+use crate::distance::{band_residuals, BandTarget, Distance, ReflectanceWeighting};
 use crate::error::{FitError, Result};
 use crate::forward::{ForwardModel, SlabBand};
 
@@ -61,8 +61,9 @@ pub fn initial_guess(
     convention: ReflectanceConvention,
     thickness_mm: Option<f64>,
     eta: f64,
+    weighting: ReflectanceWeighting,
 ) -> Result<(f64, f64)> {
-    Ok(initial_guesses(model, band, convention, thickness_mm, eta)?[0])
+    Ok(initial_guesses(model, band, convention, thickness_mm, eta, weighting)?[0])
 }
 
 /// Starting points for the fit, best first: the paper's loop (section 6.2), and when that loop
@@ -73,6 +74,7 @@ pub fn initial_guesses(
     convention: ReflectanceConvention,
     thickness_mm: Option<f64>,
     eta: f64,
+    weighting: ReflectanceWeighting,
 ) -> Result<Vec<(f64, f64)>> {
     let (r, v) = band
         .profile
@@ -114,7 +116,7 @@ pub fn initial_guesses(
     let at_bound = !(INVERSION_MIN < albedo && albedo < INVERSION_MAX);
     let loop_guess = clamp_guess(albedo, sigma_t);
     if !(converged || settled) || at_bound {
-        let target = BandTarget::from_band(band, convention)?;
+        let target = BandTarget::from_band(band, convention, weighting)?;
         let loop_d = distance_or_inf(model, &target, loop_guess, thickness_mm, eta);
         let mut best: Option<((f64, f64), f64)> = None;
         for k in 0..SCAN_POINTS {
@@ -302,10 +304,11 @@ pub fn fit_band(
     convention: ReflectanceConvention,
     thickness_mm: Option<f64>,
     eta: f64,
+    weighting: ReflectanceWeighting,
 ) -> Result<BandFit> {
-    let target = BandTarget::from_band(band, convention)?;
+    let target = BandTarget::from_band(band, convention, weighting)?;
     let mut best: Option<BandFit> = None;
-    for (a0, s0) in initial_guesses(model, band, convention, thickness_mm, eta)? {
+    for (a0, s0) in initial_guesses(model, band, convention, thickness_mm, eta, weighting)? {
         let f = fit_band_from(model, &target, thickness_mm, eta, a0, s0)?;
         // Compared by what the solver minimised (the weighted reflectance term).
         if best
@@ -361,6 +364,7 @@ pub fn fit_band_from(
 pub fn fit_measurement(
     model: &dyn ForwardModel,
     m: &Measurement,
+    weighting: ReflectanceWeighting,
 ) -> Result<BTreeMap<Band, BandFit>> {
     let fits: Vec<Result<(Band, BandFit)>> = BANDS
         .par_iter()
@@ -368,9 +372,16 @@ pub fn fit_measurement(
             let band = m.bands.get(&b).ok_or_else(|| {
                 FitError::Invalid(format!("measurement '{}' has no {b} band", m.name))
             })?;
-            fit_band(model, band, m.reflectance_convention, m.thickness_mm, m.eta)
-                .map(|f| (b, f))
-                .map_err(|e| FitError::Solver(format!("{} band {b}: {e}", m.name)))
+            fit_band(
+                model,
+                band,
+                m.reflectance_convention,
+                m.thickness_mm,
+                m.eta,
+                weighting,
+            )
+            .map(|f| (b, f))
+            .map_err(|e| FitError::Solver(format!("{} band {b}: {e}", m.name)))
         })
         .collect();
     fits.into_iter().collect()
@@ -412,7 +423,13 @@ pub fn profile_noise(band: &BandMeasurement) -> f64 {
     };
     let (r, value) = band.profile.points_in(r0, r1);
     // The convention only concerns the reflectance, which this does not use.
-    let Ok(t) = BandTarget::new(r, value.clone(), 0.0, ReflectanceConvention::Device45_0) else {
+    let Ok(t) = BandTarget::new(
+        r,
+        value.clone(),
+        0.0,
+        ReflectanceConvention::Device45_0,
+        ReflectanceWeighting::default(),
+    ) else {
         return 0.0;
     };
     (0..value.len())
@@ -475,7 +492,14 @@ mod tests {
         let model = QdWithTable::new(QdTotalReflectance::default());
         let r: Vec<f64> = (0..20).map(|i| 1.0 + 0.5 * i as f64).collect();
         let v: Vec<f64> = r.iter().map(|r| (-0.7 * r).exp() / r).collect();
-        let target = BandTarget::new(r, v, 0.4, ReflectanceConvention::Device45_0).unwrap();
+        let target = BandTarget::new(
+            r,
+            v,
+            0.4,
+            ReflectanceConvention::Device45_0,
+            ReflectanceWeighting::default(),
+        )
+        .unwrap();
         for thickness_mm in [Some(3.0), None] {
             let slab = SlabBand {
                 albedo: 0.97,

@@ -18,7 +18,7 @@ use tintlab_model::PigmentSet;
 use crate::error::Result;
 use crate::forward::{ForwardModel, ProfileModel};
 use crate::local::{local_recipe, LocalContext, LocalOptions};
-use crate::recipe::{optimise_recipe, RecipeOptions, RecipeResult};
+use crate::recipe::{optimise_recipe, RecipeResult};
 use crate::synth::{mc_band, measure_by_mc, slabs_of, MeasureSpec};
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -326,7 +326,7 @@ pub fn measure_targets_split(
 }
 
 /// Run the benchmark for `targets` with the global method and, when a database context is
-/// given, the local method too.
+/// given, the local method too, with the options `opts` (the global method uses `opts.recipe`).
 pub fn run(
     model: &dyn ForwardModel,
     truth: &PigmentSet,
@@ -334,6 +334,7 @@ pub fn run(
     local: Option<&LocalContext>,
     targets: &[ValidationTarget],
     spec: &MeasureSpec,
+    opts: &LocalOptions,
 ) -> Result<Vec<ValidationRow>> {
     run_measured(
         model,
@@ -341,6 +342,7 @@ pub fn run(
         set,
         local,
         &measure_targets(truth, targets, spec)?,
+        opts,
     )
 }
 
@@ -351,19 +353,15 @@ pub fn run_measured(
     set: &PigmentSet,
     local: Option<&LocalContext>,
     measured: &[MeasuredTarget],
+    opts: &LocalOptions,
 ) -> Result<Vec<ValidationRow>> {
     let mut rows = Vec::new();
     for mt in measured {
         let (t, m, ms) = (&mt.target, &mt.measurement, &mt.spec);
-        let mut results: Vec<(&str, RecipeResult)> = vec![(
-            "global",
-            optimise_recipe(model, set, m, &RecipeOptions::default())?,
-        )];
+        let mut results: Vec<(&str, RecipeResult)> =
+            vec![("global", optimise_recipe(model, set, m, &opts.recipe)?)];
         if let Some(ctx) = local {
-            results.push((
-                "local",
-                local_recipe(model, set, ctx, m, &LocalOptions::default())?,
-            ));
+            results.push(("local", local_recipe(model, set, ctx, m, opts)?));
         }
         for (method, r) in results {
             let (rho, mfp) = compare_with(truth, t, &r.fractions, ms, Some(&mt.reflectance))?;

@@ -2,6 +2,9 @@
 //! contribution measured on its own. Run with
 //! `cargo test -p tintlab-fit --release --test error_budget -- --ignored --nocapture`.
 
+mod harness;
+
+use harness::harness_options;
 use tintlab_fit::forward::{default_model, workspace_data_dir, ForwardModel};
 use tintlab_fit::synth::{mc_band, slabs_of, MeasureSpec};
 use tintlab_fit::validation::{run, standard_targets, summarise, table};
@@ -15,7 +18,16 @@ fn truth() -> PigmentSet {
 fn case(label: &str, model: &dyn ForwardModel, spec: &MeasureSpec) {
     let t = truth();
     let start = std::time::Instant::now();
-    let rows = run(model, &t, &t, None, &standard_targets(), spec).unwrap();
+    let rows = run(
+        model,
+        &t,
+        &t,
+        None,
+        &standard_targets(),
+        spec,
+        &harness_options(),
+    )
+    .unwrap();
     println!("== {label} ({}) ==\n{}", model.name(), table(&rows));
     let s = summarise(&rows);
     println!(
@@ -141,7 +153,12 @@ fn budget_profile_distance_at_the_truth() {
         );
         for (b, band) in tintlab_model::BANDS.iter().enumerate() {
             let bm = m.measurement.band(*band);
-            let target = BandTarget::from_band(bm, ReflectanceConvention::Device45_0).unwrap();
+            let target = BandTarget::from_band(
+                bm,
+                ReflectanceConvention::Device45_0,
+                tintlab_fit::distance::ReflectanceWeighting::default(),
+            )
+            .unwrap();
             let eq = target.distance_of(qd.as_ref(), &slabs[b]).unwrap().profile;
             let em = target.distance_of(mc.as_ref(), &slabs[b]).unwrap().profile;
             println!(
@@ -167,9 +184,9 @@ fn budget_profile_distance_at_the_truth() {
 }
 
 /// Both models with the true pigments (no pigment-fit error) on all 23 targets, global method,
-/// device noise on: what model and table errors cost. `TINTLAB_REFLECTANCE_TERM` and
-/// `TINTLAB_REFLECTANCE_WEIGHT` set the reflectance term and its weight w0 (default relative,
-/// 0.5; see `tintlab_fit::distance`).
+/// device noise on: what model and table errors cost. `VALIDATION_REFLECTANCE_TERM` and
+/// `VALIDATION_REFLECTANCE_WEIGHT` set the reflectance term and its weight w0 (see
+/// `tests/harness`).
 #[test]
 #[ignore = "minutes of Monte Carlo; see module docs"]
 fn budget_true_pigments_both_models() {
@@ -196,11 +213,13 @@ fn budget_true_pigments_both_models() {
     let mut rows = Vec::new();
     for pm in [ProfileModel::Qd, ProfileModel::Mc] {
         let model = model_for(pm, Some(1.0), &data).unwrap();
-        rows.extend(run_measured(model.as_ref(), &t, &t, None, &measured).unwrap());
+        rows.extend(
+            run_measured(model.as_ref(), &t, &t, None, &measured, &harness_options()).unwrap(),
+        );
     }
     println!(
-        "reflectance weight {}, {photons} photons\n{}",
-        tintlab_fit::distance::default_reflectance_weight(),
+        "{}, {photons} photons\n{}",
+        harness::describe(),
         side_by_side(&rows)
     );
 }
@@ -213,7 +232,7 @@ fn budget_true_pigments_both_models() {
 fn budget_parameter_recovery_in_each_models_own_world() {
     use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
     use tintlab_fit::forward::{model_for, ProfileModel};
-    use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
+    use tintlab_fit::pigment_fit::fit_pigments;
     use tintlab_fit::validation::recovery_table;
     let data = std::env::var_os("TINTLAB_FIT_DATA")
         .map(std::path::PathBuf::from)
@@ -226,7 +245,7 @@ fn budget_parameter_recovery_in_each_models_own_world() {
             ..DilutionSpec::default()
         };
         let db = simulate_database(model.as_ref(), &t, &spec).unwrap();
-        let fit = fit_pigments(model.as_ref(), &db, &PigmentFitOptions::default()).unwrap();
+        let fit = fit_pigments(model.as_ref(), &db, &harness::pigment_options()).unwrap();
         println!(
             "== {pm}: database measured by the model itself ({} samples, device noise), fit in {:.1} s ==\n{}",
             db.samples.len(),
@@ -463,7 +482,7 @@ fn budget_reflectance_floor() {
 /// - `BUDGET_PHOTONS` (default 100000): profile and comparison photons per band;
 ///   `BUDGET_REFLECTANCE_PHOTONS` (default the same): the measured reflectance's photons (a);
 /// - `BUDGET_WEIGHTS` (default "1"): weights w0 of the reflectance term to scan (d), applied to
-///   the pigment fit too when the set is fitted (the term is `TINTLAB_REFLECTANCE_TERM`'s,
+///   the pigment fit too when the set is fitted (the term is `VALIDATION_REFLECTANCE_TERM`'s,
 ///   relative by default; session 3's scan used `absolute`);
 /// - `BUDGET_PIGMENTS` = `true` (default, Table 1), `fitted` (fitted from the Monte Carlo
 ///   dilution database by the same model, as the full validation does) or `both` (c);
@@ -480,6 +499,7 @@ fn budget_reflectance_floor() {
 #[ignore = "minutes of Monte Carlo; see module docs"]
 fn budget_recipe_factors() {
     use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
+    use tintlab_fit::distance::ReflectanceWeighting;
     use tintlab_fit::forward::{model_for, ProfileModel};
     use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
     use tintlab_fit::validation::{measure_targets_split, run_measured};
@@ -558,24 +578,25 @@ fn budget_recipe_factors() {
         for &pm in &models {
             let model = model_for(pm, Some(1.0), &data).unwrap();
             for &w in &weights {
-                // Read by every BandTarget made from here on (no parallel work is running now).
-                std::env::set_var("TINTLAB_REFLECTANCE_WEIGHT", w.to_string());
+                let with_w0 = |w0: f64| ReflectanceWeighting {
+                    w0,
+                    ..harness::reflectance()
+                };
+                let mut opts = harness_options();
+                opts.recipe.reflectance = with_w0(w);
                 for &fitted in &pigments {
                     let set = match (&db, fitted) {
                         (Some(db), true) => {
-                            if let Some(pw) = pigment_weight {
-                                std::env::set_var("TINTLAB_REFLECTANCE_WEIGHT", pw.to_string());
-                            }
-                            let set =
-                                fit_pigments(model.as_ref(), db, &PigmentFitOptions::default())
-                                    .unwrap()
-                                    .set;
-                            std::env::set_var("TINTLAB_REFLECTANCE_WEIGHT", w.to_string());
-                            set
+                            let pigment_opts = PigmentFitOptions {
+                                reflectance: with_w0(pigment_weight.unwrap_or(w)),
+                                ..PigmentFitOptions::default()
+                            };
+                            fit_pigments(model.as_ref(), db, &pigment_opts).unwrap().set
                         }
                         _ => t.clone(),
                     };
-                    let rows = run_measured(model.as_ref(), &t, &set, None, &measured).unwrap();
+                    let rows =
+                        run_measured(model.as_ref(), &t, &set, None, &measured, &opts).unwrap();
                     for group in ["standard", "dark-thin"] {
                         let r: Vec<_> = rows.iter().filter(|r| r.group == group).collect();
                         let n = r.len() as f64;
@@ -605,7 +626,6 @@ fn budget_recipe_factors() {
         }
         println!("({:.0} s so far)", start.elapsed().as_secs_f64());
     }
-    std::env::remove_var("TINTLAB_REFLECTANCE_WEIGHT");
     println!("total {:.0} s", start.elapsed().as_secs_f64());
 }
 
@@ -755,7 +775,12 @@ fn budget_database_at_the_truth() {
             t.eta,
         );
         for (b, (band, bm)) in s.measurement.bands.iter().enumerate() {
-            let target = BandTarget::from_band(bm, ReflectanceConvention::Device45_0).unwrap();
+            let target = BandTarget::from_band(
+                bm,
+                ReflectanceConvention::Device45_0,
+                tintlab_fit::distance::ReflectanceWeighting::default(),
+            )
+            .unwrap();
             let d = target.distance_of(mc.as_ref(), &slabs[b]).unwrap();
             // E expected from the profile's own noise alone.
             let e_noise = tintlab_fit::sample_fit::profile_noise(bm);
@@ -825,7 +850,12 @@ fn budget_residuals_against_noise() {
     );
     for pm in [ProfileModel::Qd, ProfileModel::Mc] {
         let model = model_for(pm, Some(1.0), &data_dir()).unwrap();
-        let ctx = LocalContext::new(model.as_ref(), &db).unwrap();
+        let ctx = LocalContext::new(
+            model.as_ref(),
+            &db,
+            tintlab_fit::distance::ReflectanceWeighting::default(),
+        )
+        .unwrap();
         for (b, band) in tintlab_model::BANDS.iter().enumerate() {
             let mut ratio: Vec<f64> = db
                 .samples

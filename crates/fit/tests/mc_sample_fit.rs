@@ -57,6 +57,7 @@ fn fit_case(which: ProfileModel, slab: SlabBand, spec: &MeasureSpec) -> Case {
         meas.reflectance_convention,
         meas.thickness_mm,
         meas.eta,
+        tintlab_fit::distance::ReflectanceWeighting::default(),
     )
     .unwrap_or_else(|e| panic!("{which}: {slab:?}: {e}"));
     Case {
@@ -209,8 +210,12 @@ fn the_distance_has_a_single_minimum_along_sigma_t() {
                 eta: 1.41,
             };
             let meas = measure_by_model("t", &[slab; 5], m, &quiet()).unwrap();
-            let target =
-                BandTarget::from_band(meas.band(Band::Green), meas.reflectance_convention).unwrap();
+            let target = BandTarget::from_band(
+                meas.band(Band::Green),
+                meas.reflectance_convention,
+                tintlab_fit::distance::ReflectanceWeighting::default(),
+            )
+            .unwrap();
             let f: Vec<(f64, f64)> = (-20..=20)
                 .map(|i| {
                     let st = s * 2f64.powf(i as f64 / 20.0);
@@ -275,7 +280,13 @@ fn every_demo_sample_converges_with_both_models() {
         .map(|&w| {
             db.samples
                 .iter()
-                .map(|s| tintlab_fit::sample_fit::fit_measurement(model(w), &s.measurement))
+                .map(|s| {
+                    tintlab_fit::sample_fit::fit_measurement(
+                        model(w),
+                        &s.measurement,
+                        tintlab_fit::distance::ReflectanceWeighting::default(),
+                    )
+                })
                 .collect::<Vec<_>>()
         })
         .collect();
@@ -299,8 +310,12 @@ fn every_demo_sample_converges_with_both_models() {
             );
             for (b, band) in tintlab_model::BANDS.iter().enumerate() {
                 let f = &fit[band];
-                let target =
-                    BandTarget::from_band(meas.band(*band), meas.reflectance_convention).unwrap();
+                let target = BandTarget::from_band(
+                    meas.band(*band),
+                    meas.reflectance_convention,
+                    tintlab_fit::distance::ReflectanceWeighting::default(),
+                )
+                .unwrap();
                 let at_truth = target.distance_of(m, &slabs[b]).unwrap().total();
                 let other = &fits[1 - wi][si].as_ref().ok().map(|o| o[band]);
                 let at_other = other.map_or(f64::INFINITY, |o| {

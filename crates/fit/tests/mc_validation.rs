@@ -29,18 +29,21 @@
 //! - `VALIDATION_MODELS=mc|qd` one model only (no assertions then);
 //! - `VALIDATION_TRUE_SET=1` recipes with the ground-truth pigments, `VALIDATION_TRUE_PIGMENTS=
 //!   white,base` with those pigments of the fitted set replaced by the truth;
-//! - `TINTLAB_LOCAL_KREG=K` the local method's k_reg, `TINTLAB_LOCAL_FIXED=base,white` those
-//!   coefficients kept at the global set's in its weighted fits, `TINTLAB_LOCAL_WEIGHTS=paper|
+//! - `VALIDATION_LOCAL_KREG=K` the local method's k_reg, `VALIDATION_LOCAL_FIXED=base,white` those
+//!   coefficients kept at the global set's in its weighted fits, `VALIDATION_LOCAL_WEIGHTS=paper|
 //!   similarity` its weights for both models (default: similarity with mc, paper with qd; see
 //!   `tintlab_fit::local::LocalWeights`);
-//! - `TINTLAB_REFLECTANCE_TERM=absolute|relative` and `TINTLAB_REFLECTANCE_WEIGHT=W0` the
-//!   reflectance term of every fit (see `tintlab_fit::distance`), `TINTLAB_RECIPE_REFLECTANCE_WEIGHT
+//! - `VALIDATION_REFLECTANCE_TERM=absolute|relative` and `VALIDATION_REFLECTANCE_WEIGHT=W0` the
+//!   reflectance term of every fit (see `tintlab_fit::distance`), `VALIDATION_RECIPE_REFLECTANCE_WEIGHT
 //!   =W0` the recipes' w0 alone.
 
+mod harness;
+
+use harness::harness_options;
 use tintlab_fit::dilution_db::{simulate_database, DilutionSpec};
 use tintlab_fit::forward::{model_for, workspace_data_dir, ProfileModel};
 use tintlab_fit::local::LocalContext;
-use tintlab_fit::pigment_fit::{fit_pigments, PigmentFitOptions};
+use tintlab_fit::pigment_fit::fit_pigments;
 use tintlab_fit::synth::MeasureSpec;
 use tintlab_fit::validation::{
     dark_thin_targets, measure_targets, measure_targets_split, recovery_table, run, run_measured,
@@ -219,7 +222,9 @@ fn small_validation_with_the_true_pigments() {
     let mut rows = Vec::new();
     for pm in [ProfileModel::Qd, ProfileModel::Mc] {
         let model = model_for(pm, Some(1.0), &data_dir()).unwrap();
-        rows.extend(run_measured(model.as_ref(), &t, &t, None, &measured).unwrap());
+        rows.extend(
+            run_measured(model.as_ref(), &t, &t, None, &measured, &harness_options()).unwrap(),
+        );
     }
     println!("{}", table(&rows));
     for r in &rows {
@@ -245,7 +250,16 @@ fn small_validation_with_the_true_pigments() {
     }
     // The old entry point still works (one model, measured inside).
     let model = model_for(ProfileModel::Mc, Some(1.0), &data_dir()).unwrap();
-    let again = run(model.as_ref(), &t, &t, None, &targets[..1], &spec).unwrap();
+    let again = run(
+        model.as_ref(),
+        &t,
+        &t,
+        None,
+        &targets[..1],
+        &spec,
+        &harness_options(),
+    )
+    .unwrap();
     assert_eq!(
         again[0].recipe,
         rows.iter()
@@ -387,18 +401,11 @@ fn full_validation_meets_the_issue_targets() {
         }
     };
     println!(
-        "reflectance term {}, w0 {} (TINTLAB_REFLECTANCE_TERM, TINTLAB_REFLECTANCE_WEIGHT); targets' reflectance \
+        "{} (VALIDATION_REFLECTANCE_TERM, VALIDATION_REFLECTANCE_WEIGHT, VALIDATION_RECIPE_REFLECTANCE_WEIGHT, VALIDATION_LOCAL_*); targets' reflectance \
          {rho_photons} photons (VALIDATION_REFLECTANCE_PHOTONS), profiles and comparison {photons} \
          (VALIDATION_PHOTONS); device noise on the targets {} (VALIDATION_DEVICE_NOISE=0: off); \
          tables from {}",
-        tintlab_fit::distance::reflectance_term(),
-        match tintlab_fit::distance::recipe_reflectance_weight() {
-            Some(w) => format!(
-                "{}, recipes {w} (TINTLAB_RECIPE_REFLECTANCE_WEIGHT)",
-                tintlab_fit::distance::default_reflectance_weight()
-            ),
-            None => tintlab_fit::distance::default_reflectance_weight().to_string(),
-        },
+        harness::describe(),
         if device_noise {
             "0.1 % on rho, 1 % per profile value"
         } else {
@@ -425,7 +432,7 @@ fn full_validation_meets_the_issue_targets() {
         } else {
             model_for(pm, Some(1.0), &data_dir()).unwrap()
         };
-        let fit = fit_pigments(fit_model.as_ref(), &db, &PigmentFitOptions::default()).unwrap();
+        let fit = fit_pigments(fit_model.as_ref(), &db, &harness::pigment_options()).unwrap();
         println!(
             "== parameter recovery, {pm} ({}), {:.1} s ==\n{}",
             model.name(),
@@ -464,7 +471,17 @@ fn full_validation_meets_the_issue_targets() {
         } else {
             fit.set.clone()
         };
-        rows.extend(run_measured(model.as_ref(), &t, &set, Some(&ctx), &measured).unwrap());
+        rows.extend(
+            run_measured(
+                model.as_ref(),
+                &t,
+                &set,
+                Some(&ctx),
+                &measured,
+                &harness_options(),
+            )
+            .unwrap(),
+        );
         println!("{pm} done at {:.0} s", start.elapsed().as_secs_f64());
     }
     println!("{}", table(&rows));

@@ -97,7 +97,15 @@ fn single_sample_fit_recovers_the_parameters() {
             };
             let m = measure_by_model("t", &[slab; 5], model, &quiet()).unwrap();
             let band = m.band(Band::Green);
-            let f = fit_band(model, band, m.reflectance_convention, m.thickness_mm, m.eta).unwrap();
+            let f = fit_band(
+                model,
+                band,
+                m.reflectance_convention,
+                m.thickness_mm,
+                m.eta,
+                tintlab_fit::distance::ReflectanceWeighting::default(),
+            )
+            .unwrap();
             assert!(
                 ((1.0 - f.albedo) / (1.0 - a) - 1.0).abs() < 1e-3
                     && (f.sigma_t_per_mm / s - 1.0).abs() < 1e-3,
@@ -121,9 +129,12 @@ fn sample_problem_jacobian_matches_numerical_differentiation() {
                 eta: 1.41,
             };
             let m = measure_by_model("t", &[slab; 5], model, &MeasureSpec::default()).unwrap();
-            let target =
-                BandTarget::from_band(m.band(Band::Blue), ReflectanceConvention::Device45_0)
-                    .unwrap();
+            let target = BandTarget::from_band(
+                m.band(Band::Blue),
+                ReflectanceConvention::Device45_0,
+                tintlab_fit::distance::ReflectanceWeighting::default(),
+            )
+            .unwrap();
             let mut p = SampleBandProblem::new(model, &target, thickness, 1.41, a0, s0);
             let analytic = p.jacobian().unwrap();
             let numeric = differentiate_numerically(&mut p).unwrap();
@@ -149,7 +160,10 @@ fn mixture_jacobians_match_finite_differences() {
     .unwrap();
     let rp = RecipeProblem {
         model: model(),
-        bands: recipe_bands(&set, &band_targets(&m).unwrap()),
+        bands: recipe_bands(
+            &set,
+            &band_targets(&m, tintlab_fit::distance::ReflectanceWeighting::default()).unwrap(),
+        ),
         thickness_mm: Some(5.0),
         eta: 1.41,
     };
@@ -170,7 +184,15 @@ fn mixture_jacobians_match_finite_differences() {
         .map(|s| concentrations(&s.fractions, &order))
         .collect();
     let idx: Vec<usize> = (0..db.samples.len()).step_by(3).collect();
-    let rows = rows_for(db, &conc, &idx, Band::Cyan, None).unwrap();
+    let rows = rows_for(
+        db,
+        &conc,
+        &idx,
+        Band::Cyan,
+        None,
+        tintlab_fit::distance::ReflectanceWeighting::default(),
+    )
+    .unwrap();
     let coef: Vec<(f64, f64)> = order
         .iter()
         .map(|p| {
@@ -359,7 +381,12 @@ fn local_case() -> (
     Measurement,
 ) {
     let set = truth();
-    let ctx = LocalContext::new(model(), database()).unwrap();
+    let ctx = LocalContext::new(
+        model(),
+        database(),
+        tintlab_fit::distance::ReflectanceWeighting::default(),
+    )
+    .unwrap();
     let f = fr(&[("white", 0.0005), ("black", 0.0001), ("blue", 0.00005)]);
     let m = measure_by_model(
         "t",

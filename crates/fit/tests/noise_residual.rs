@@ -76,7 +76,14 @@ fn agrees_with_the_mean_distance_of_noisy_realisations() {
             .zip(&rel)
             .map(|(v, k)| v * (1.0 + k * gauss(&mut rng)))
             .collect();
-        let t = BandTarget::new(r.clone(), noisy, 0.4, ReflectanceConvention::Device45_0).unwrap();
+        let t = BandTarget::new(
+            r.clone(),
+            noisy,
+            0.4,
+            ReflectanceConvention::Device45_0,
+            tintlab_fit::distance::ReflectanceWeighting::default(),
+        )
+        .unwrap();
         mean_e += t.distance_parts(&truth, 0.4).profile / n as f64;
     }
     println!("mean E {mean_e:.4e}, profile_noise {expected:.4e}");

@@ -4,14 +4,15 @@
 //! Fixtures: `thick-white-target.json` is the validation benchmark's thick-white target (white
 //! 1 % in 20 mm, seed 1, measured by Monte Carlo: `tests/mc_validation.rs`);
 //! `pigments-w0-1.json` the pigment set fitted from that benchmark's Monte Carlo database with
-//! `TINTLAB_REFLECTANCE_WEIGHT=1`. With the recipe's reflectance weight at 0.1, the start the
+//! reflectance weight w0 1. With the recipe's reflectance weight at 0.1, the start the
 //! linear solve gave with session 7's tables (white 1.04 % plus 0.01 % each of green and red) ends
 //! at no pigment at all, 70 % off in reflectance. Since session 8's extra table nodes near
 //! albedo 1 the linear solve starts elsewhere (white 1.01 %, red 3e-7 %) and succeeds at once, so
-//! the test now gives the solver that poor start itself. The test sets both weights itself; it is
-//! the only test in this binary, so the environment is its own. If the shipped tables change, the
+//! the test now gives the solver that poor start itself, with the recipe's weight in its options.
+//! If the shipped tables change, the
 //! first assertion may stop reproducing the failure: look for another start or case.
 
+use tintlab_fit::distance::{ReflectanceTerm, ReflectanceWeighting};
 use tintlab_fit::forward::{model_for, workspace_data_dir, ProfileModel};
 use tintlab_fit::recipe::{optimise_from, optimise_recipe, optimise_recipe_from, RecipeOptions};
 use tintlab_measure::Measurement;
@@ -19,8 +20,6 @@ use tintlab_model::PigmentSet;
 
 #[test]
 fn an_out_of_gamut_start_is_retried_from_single_pigments() {
-    std::env::set_var("TINTLAB_REFLECTANCE_WEIGHT", "1");
-    std::env::set_var("TINTLAB_RECIPE_REFLECTANCE_WEIGHT", "0.1");
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
     let set = PigmentSet::read(&dir.join("pigments-w0-1.json")).unwrap();
     let target = Measurement::from_json_str(
@@ -28,7 +27,10 @@ fn an_out_of_gamut_start_is_retried_from_single_pigments() {
     )
     .unwrap();
     let model = model_for(ProfileModel::Mc, Some(1.0), &workspace_data_dir()).unwrap();
-    let opts = RecipeOptions::default();
+    let opts = RecipeOptions {
+        reflectance: ReflectanceWeighting::new(ReflectanceTerm::Relative, Some(0.1)).unwrap(),
+        ..RecipeOptions::default()
+    };
 
     // Session 7's linear start: one solve from it fails (this is what the second starts are for).
     let names = set.pigment_names();

@@ -39,8 +39,17 @@ pub fn read_json<T: serde::de::DeserializeOwned>(
         path: path.display().to_string(),
         source,
     })?;
-    serde_json::from_str(&text).map_err(|source| ModelError::Json {
-        path: path.display().to_string(),
+    parse_json(&text, &path.display().to_string(), what)
+}
+
+/// Parse JSON text that came from `origin` (a path, or "embedded"), naming it in every error.
+pub fn parse_json<T: serde::de::DeserializeOwned>(
+    text: &str,
+    origin: &str,
+    what: &'static str,
+) -> Result<T, ModelError> {
+    serde_json::from_str(text).map_err(|source| ModelError::Json {
+        path: origin.to_string(),
         what,
         source,
     })

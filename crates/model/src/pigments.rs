@@ -76,6 +76,14 @@ impl PigmentSet {
         Ok(set)
     }
 
+    /// Parse and validate a pigment set's JSON that came from `origin` (named in errors).
+    pub fn from_json_str(text: &str, origin: &str) -> Result<PigmentSet, ModelError> {
+        let set: PigmentSet = crate::parse_json(text, origin, "pigment set")?;
+        set.validate()
+            .map_err(|e| ModelError::Invalid(format!("{origin}: {e}")))?;
+        Ok(set)
+    }
+
     /// Names of the pigments (everything except the base), sorted.
     pub fn pigment_names(&self) -> Vec<&str> {
         self.pigments

@@ -57,17 +57,32 @@ impl Recipe {
 
     /// Read a recipe file: one recipe, or a JSON list of them.
     pub fn read_many(path: &std::path::Path) -> Result<Vec<Recipe>, ModelError> {
-        #[derive(Deserialize)]
-        #[serde(untagged)]
-        enum OneOrMany {
-            One(Recipe),
-            Many(Vec<Recipe>),
+        let one_or_many: OneOrMany = crate::read_json(path, ONE_OR_MANY)?;
+        Ok(one_or_many.into_vec())
+    }
+
+    /// Parse one recipe or a JSON list of them, from text that came from `origin`.
+    pub fn many_from_json_str(text: &str, origin: &str) -> Result<Vec<Recipe>, ModelError> {
+        let one_or_many: OneOrMany = crate::parse_json(text, origin, ONE_OR_MANY)?;
+        Ok(one_or_many.into_vec())
+    }
+}
+
+const ONE_OR_MANY: &str = "recipe (or list of recipes)";
+
+/// A recipe file's content: one recipe, or a list.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum OneOrMany {
+    One(Recipe),
+    Many(Vec<Recipe>),
+}
+
+impl OneOrMany {
+    fn into_vec(self) -> Vec<Recipe> {
+        match self {
+            OneOrMany::One(r) => vec![r],
+            OneOrMany::Many(v) => v,
         }
-        Ok(
-            match crate::read_json::<OneOrMany>(path, "recipe (or list of recipes)")? {
-                OneOrMany::One(r) => vec![r],
-                OneOrMany::Many(v) => v,
-            },
-        )
     }
 }

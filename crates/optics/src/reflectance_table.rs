@@ -441,17 +441,17 @@ impl PartialEq for ScaledCache {
     }
 }
 
-/// The tables shipped in `data/tables/reflectance_tables.json`, embedded at compile time and
-/// parsed on first use (a few milliseconds), so no caller ever waits for a simulation or a file.
+/// The text of `data/tables/reflectance_tables.json`, embedded at compile time: the binary
+/// carries its tables and never reads them from the source tree.
+pub const SHIPPED_JSON: &str = include_str!("../../../data/tables/reflectance_tables.json");
+
+/// The tables shipped in `data/tables/reflectance_tables.json` ([`SHIPPED_JSON`]), parsed on
+/// first use (a few milliseconds), so no caller ever waits for a simulation or a file.
 pub fn shipped() -> Result<&'static ReflectanceTables, OpticsError> {
     static SHIPPED: std::sync::OnceLock<Result<ReflectanceTables, OpticsError>> =
         std::sync::OnceLock::new();
     SHIPPED
-        .get_or_init(|| {
-            ReflectanceTables::from_json(include_str!(
-                "../../../data/tables/reflectance_tables.json"
-            ))
-        })
+        .get_or_init(|| ReflectanceTables::from_json(SHIPPED_JSON))
         .as_ref()
         .map_err(Clone::clone)
 }

@@ -73,7 +73,7 @@ pub fn render(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
             c.mass_g,
             c.location.as_deref().unwrap_or("-"),
             c.made_by.as_deref().unwrap_or("-"),
-            c.created.format("%Y-%m-%d")
+            crate::clock::local(c.created).format("%Y-%m-%d")
         )),
     ];
     if let Some(n) = &c.note {
@@ -129,7 +129,7 @@ pub fn render(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
         for h in &d.history {
             lines.push(Line::from(format!(
                 "  {} {:<8} {:>+12.4} g {}",
-                h.created.format("%m-%d %H:%M"),
+                crate::clock::short(h.created),
                 h.kind,
                 h.delta_g,
                 h.counterpart

@@ -118,7 +118,7 @@ pub fn render(f: &mut Frame, area: Rect, app: &App, theme: Theme) {
         ws.push(Line::from(format!(
             "#{:<3} {} {:>9.4} g {} -> {}{}",
             w.id,
-            w.created.format("%m-%d %H:%M"),
+            crate::clock::short(w.created),
             w.actual_g,
             w.source,
             w.target,
