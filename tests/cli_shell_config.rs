@@ -97,3 +97,42 @@ fn info_still_runs_without_a_configuration() {
     let v = json(&["info", "--json"]);
     assert!(v["version"].is_string());
 }
+
+/// Stored times are UTC; `stock show` prints them in the local zone (TZ) with its offset.
+#[test]
+fn stock_show_prints_local_time_with_its_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let lab = dir.path().join("lab.sqlite");
+    ok(&["demo", "--seed-only", lab.to_str().unwrap()]);
+    let list = support::cli::json_db(&lab, &["stock", "list", "--json"]);
+    let label = list["containers"][0]["label"].as_str().unwrap().to_string();
+    let show = |tz: &str| {
+        let o = tintlab()
+            .args(["stock", "show", &label, "--db"])
+            .arg(&lab)
+            .env("TZ", tz)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    // POSIX TZ strings: no zone database needed. "XYZ-5:30" is 5 h 30 min east of UTC.
+    let utc = show("UTC0");
+    let east = show("XYZ-5:30");
+    let created = |text: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix("created "))
+            .unwrap_or_else(|| panic!("no created line in {text}"))
+            .to_string()
+    };
+    let (u, e) = (created(&utc), created(&east));
+    assert!(u.contains("+00:00"), "{u}");
+    assert!(e.contains("+05:30"), "{e}");
+    // The same instant: the local clock reads 5 h 30 min later.
+    let time = |s: &str| chrono::NaiveDateTime::parse_from_str(&s[..16], "%Y-%m-%d %H:%M").unwrap();
+    assert_eq!(
+        time(&e) - time(&u),
+        chrono::Duration::minutes(330),
+        "{u} / {e}"
+    );
+}

@@ -270,3 +270,35 @@ fn a_missing_file_is_reported_once() {
     assert!(err.contains("no-such-set.json"), "{err}");
     assert_eq!(err.matches("os error 2").count(), 1, "{err}");
 }
+
+/// `table build` without --out writes into the working directory, not beside the binary or
+/// into the checkout.
+#[test]
+fn a_table_build_writes_into_the_working_directory() {
+    let inst = install();
+    let v: serde_json::Value = serde_json::from_str(&ok(
+        &inst,
+        false,
+        &[
+            "table",
+            "build",
+            "--albedo-nodes",
+            "5",
+            "--tau-nodes",
+            "4",
+            "--albedo-max",
+            "0.99",
+            "--target-se",
+            "0.05",
+            "--json",
+        ],
+    ))
+    .unwrap();
+    // The reported path is the command's own: relative ones are relative to its directory.
+    let file = inst.work.join(v["file"].as_str().unwrap());
+    assert_eq!(
+        std::fs::canonicalize(&file).unwrap(),
+        std::fs::canonicalize(inst.work.join("reflectance_tables.json")).unwrap(),
+        "{v}"
+    );
+}

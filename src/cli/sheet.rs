@@ -323,6 +323,16 @@ pub fn run(args: &SheetArgs, ctx: &Context) -> Result<()> {
                 }
                 None => bail!("no recorded weighings: pass --weighings WEIGHINGS.json (a JSON list of {{\"step\", \"input\", \"actual_g\", \"time\", \"operator\"}})"),
             };
+            // Recorded times are stored UTC; the sheet prints the lab's local time of day.
+            let recorded: Vec<_> = recorded
+                .into_iter()
+                .map(|mut w| {
+                    if let Ok(t) = chrono::DateTime::parse_from_rfc3339(&w.time) {
+                        w.time = crate::clock::local(t.with_timezone(&chrono::Utc)).to_rfc3339();
+                    }
+                    w
+                })
+                .collect();
             (
                 c,
                 tintlab_sheet::render_record(&plan, &tpl, &info, &recorded)?,
