@@ -38,7 +38,7 @@ fn table2_batch_with_over_pours() {
     // The store's own composition of a final mix agrees with the recomputation.
     let store = Store::open(&lab.db).unwrap();
     let s46 = plan.step("s46").unwrap();
-    let c = store.container(&s46.label).unwrap();
+    let c = store.container(&s46.container_label("table2")).unwrap();
     let blue = c.pigment_fractions()["blue"];
     let i46 = plan.steps.iter().position(|s| s.id == "s46").unwrap();
     assert!(((blue - got[i46]["blue"]) / blue).abs() < 1e-6);

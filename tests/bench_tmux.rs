@@ -48,7 +48,7 @@ fn lab_state(db: &Path, plan_path: &Path) -> (Vec<Weighing>, Option<NextAddition
     };
     let progress = store.plan_progress(id).unwrap();
     let decisions = store.decisions(id).unwrap();
-    let next = tintlab::tui::bench::next_addition(&plan, &progress, &decisions);
+    let next = tintlab::tui::bench::next_addition(&plan, "table2.json", &progress, &decisions);
     (progress.weighings, next)
 }
 

@@ -107,13 +107,17 @@ pub fn replay(
     (list, trailing)
 }
 
-/// The machine where the plan's weighings and decisions leave it.
+/// The machine where the plan's weighings and decisions leave it, working the plan as stored
+/// under `plan_name`: every step makes its own container, labelled with the plan's batch id and
+/// the step ([`Plan::for_batch`]), as its printed label says.
 pub fn resume(
     plan: Plan,
+    plan_name: &str,
     progress: &PlanProgress,
     decisions: &[BenchDecision],
 ) -> Result<Machine, MachineError> {
     let (list, trailing) = replay(progress, decisions);
+    let plan = plan.for_batch(&tintlab_dilution::batch_id(plan_name));
     Machine::resume_decided(plan, &list, trailing.as_ref())
 }
 
@@ -308,7 +312,7 @@ pub fn status(db: &Path, plan_path: &Path) -> Result<Status> {
     };
     let progress = store.plan_progress(id)?;
     let decisions = store.decisions(id)?;
-    let machine = resume(plan, &progress, &decisions)?;
+    let machine = resume(plan, &plan_name(plan_path), &progress, &decisions)?;
     Ok(Status {
         done_steps: progress.done_steps.len(),
         total_steps,
@@ -344,7 +348,7 @@ pub fn prepare(db: &Path, plan_path: &Path) -> Result<Prepared> {
     };
     let progress = store.plan_progress(plan_id)?;
     let decisions = store.decisions(plan_id)?;
-    let machine = resume(plan, &progress, &decisions)
+    let machine = resume(plan, &name, &progress, &decisions)
         .context("cannot resume the plan from the recorded weighings")?;
     if let Err(missing) = check_sources(&machine, &store.containers()?, &store.lots()?) {
         bail!(
@@ -447,6 +451,8 @@ pub struct Runner {
     _lock: Option<port::PortLock>,
     operator: String,
     last_raw: String,
+    /// Why the last confirmed weighing was refused by the lab (the headless runner stops on it).
+    record_error: Option<String>,
     /// The shipped data (reflectance tables for the forward model of a re-optimisation).
     data_dir: PathBuf,
 }
@@ -499,6 +505,7 @@ impl Runner {
             _lock: lock,
             operator: operator.to_string(),
             last_raw: String::new(),
+            record_error: None,
             data_dir: crate::paths::shipped_data_dir(),
         };
         // Resumed at a stuck step: the preview again (the decision was not recorded yet).
@@ -538,8 +545,14 @@ impl Runner {
             }
             Effect::Record(c) => {
                 let ev = match self.record(&c) {
-                    Ok(()) => Event::Committed,
-                    Err(e) => Event::RecordFailed(format!("{e:#}")),
+                    Ok(()) => {
+                        self.record_error = None;
+                        Event::Committed
+                    }
+                    Err(e) => {
+                        self.record_error = Some(format!("{e:#}"));
+                        Event::RecordFailed(format!("{e:#}"))
+                    }
                 };
                 let effect = self.machine.handle(ev);
                 return self.carry_out(effect);
@@ -708,6 +721,9 @@ impl Runner {
                 }
                 if matches!(v.phase, Phase::Tare) {
                     self.step(Event::Key(Key::Tare))?;
+                }
+                if let Some(e) = self.record_error.take() {
+                    bail!("addition {step_id}.{j} was NOT recorded: {e}");
                 }
                 if start.elapsed() > Duration::from_secs(20) {
                     bail!(

@@ -94,21 +94,27 @@ fn read_plan(path: &Path) -> Result<Plan> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("cannot read the plan {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| {
-        format!(
-            "{} is not a plan JSON (make one with `tintlab plan RECIPES --out PLAN.json`)",
-            path.display()
-        )
+        let is_recipe = serde_json::from_str::<serde_json::Value>(&text)
+            .is_ok_and(|v| v.get("fractions").is_some() && v.get("steps").is_none());
+        if is_recipe {
+            format!(
+                "{} is a recipe, not a plan: plan it first (`tintlab plan {} --out PLAN.json`), then print the plan",
+                path.display(),
+                path.display()
+            )
+        } else {
+            format!(
+                "{} is not a plan JSON (make one with `tintlab plan RECIPES --out PLAN.json`)",
+                path.display()
+            )
+        }
     })
 }
 
 fn info(c: &Common) -> Result<SheetInfo> {
     let batch = match &c.batch {
         Some(b) => b.clone(),
-        None => c
-            .plan
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "batch".into()),
+        None => tintlab_dilution::batch_id(&crate::bench::plan_name(&c.plan)),
     };
     let plan_date = match &c.date {
         Some(d) => d.clone(),

@@ -21,6 +21,11 @@ pub enum Effect {
     ComputeRecipe {
         target: usize,
     },
+    /// Targets: store the recipe computed for this target as a lab recipe record (under the
+    /// target's name, versioned `NAME v2`, ... when taken: never overwritten).
+    StoreRecipe {
+        target: String,
+    },
     CancelJob,
     Reload,
     /// Measurements and Pigments screens' work (src/tui/labwork.rs).
@@ -177,7 +182,7 @@ impl App {
 
     pub fn next_addition(&self) -> Option<NextAddition> {
         let p = self.bench_plan()?;
-        bench::next_addition(p.plan.as_ref()?, &p.progress, &p.decisions)
+        bench::next_addition(p.plan.as_ref()?, &p.summary.name, &p.progress, &p.decisions)
     }
 
     fn list_len(&self) -> usize {
@@ -336,13 +341,28 @@ impl App {
             | Action::FitEndRight
             | Action::ImportFile
             | Action::Fit
-            | Action::SaveResult
             | Action::Undo
             | Action::NewBatch
             | Action::MoreMass
             | Action::LessMass
             | Action::PlanBatch
             | Action::Print => {}
+            Action::SaveResult => {
+                if self.screen == Screen::Targets {
+                    let Some(t) = self.lab.targets.get(self.target_selected) else {
+                        return vec![];
+                    };
+                    return match self.recipes.iter().find(|r| r.target == t.name) {
+                        Some(RecipeView { result: Ok(_), .. }) => vec![Effect::StoreRecipe {
+                            target: t.name.clone(),
+                        }],
+                        Some(RecipeView { result: Err(_), .. }) | None => self.say(format!(
+                            "no computed recipe for {} to store: r computes one first",
+                            t.name
+                        )),
+                    };
+                }
+            }
             Action::ComputeRecipe => {
                 if self.screen == Screen::Targets {
                     if self.job.is_some() {

@@ -71,11 +71,13 @@ pub struct NextAddition {
 /// The next addition as the machine resumed from the recorded weighings and decisions sees it.
 pub fn next_addition(
     plan: &Plan,
+    plan_name: &str,
     progress: &PlanProgress,
     decisions: &[BenchDecision],
 ) -> Option<NextAddition> {
-    let m = crate::bench::resume(plan.clone(), progress, decisions).ok()?;
+    let m = crate::bench::resume(plan.clone(), plan_name, progress, decisions).ok()?;
     let (si, ii) = m.position()?;
+    let plan = m.plan();
     let step = &plan.steps[si];
     Some(NextAddition {
         step_index: si,
@@ -106,6 +108,7 @@ pub fn sync(app: &mut App) {
     let id = entry.summary.id;
     let (recorded, trailing) = crate::bench::replay(&entry.progress, &entry.decisions);
     let (plan, plan_error) = (entry.plan.clone(), entry.plan_error.clone());
+    let batch = tintlab_dilution::batch_id(&entry.summary.name);
     let in_sync = app.bench.plan_id == Some(id)
         && app
             .bench
@@ -122,6 +125,7 @@ pub fn sync(app: &mut App) {
             Some(plan_error.unwrap_or_else(|| "the stored plan cannot be read".into()));
         return;
     };
+    let plan = plan.for_batch(&batch);
     match Machine::resume_decided(plan, &recorded, trailing.as_ref()) {
         Ok(m) => {
             app.bench.machine = Some(m);

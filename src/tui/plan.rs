@@ -420,7 +420,7 @@ fn print_job(s: &Session, name: &str, plan: Plan) -> Result<Job<PlanOutcome>> {
     let dir = sheets_dir(s.store.path());
     let today = s.app.lab.today.to_string();
     let mut info = tintlab_sheet::SheetInfo {
-        batch: name.to_string(),
+        batch: tintlab_dilution::batch_id(name),
         plan_date: today.clone(),
         printed: today,
         maker: s.app.operator.clone(),

@@ -19,8 +19,8 @@ mod rules;
 
 pub use error::PlanError;
 pub use plan::{
-    Dropped, Input, Leftover, Material, MaterialKind, Part, Plan, SourceKind, Step, StepKind,
-    StockSkip, StockUse, PLAN_FORMAT_VERSION,
+    batch_id, Dropped, Input, Leftover, Material, MaterialKind, Part, Plan, SourceKind, Step,
+    StepKind, StockSkip, StockUse, PLAN_FORMAT_VERSION,
 };
 pub use planner::plan;
 pub use request::{BatchItem, PlanRequest, ShelfStock};

@@ -92,6 +92,36 @@ pub struct Step {
     pub recipe: Option<String>,
 }
 
+impl Step {
+    /// The id of this step's container in batch `batch` (`BATCH-STEP`): printed on its label and
+    /// encoded in the label's QR code.
+    pub fn label_id(&self, batch: &str) -> String {
+        format!("{batch}-{}", self.id)
+    }
+
+    /// The label of the container this step makes in batch `batch`: its id, then what is in it
+    /// (`B7-s3 blue 2.5 %`). Every plan run makes its own containers, so two plans making the
+    /// same level make two containers; the label sheet prints this label.
+    pub fn container_label(&self, batch: &str) -> String {
+        format!("{} {}", self.label_id(batch), self.label)
+    }
+}
+
+/// The batch id of a plan stored under `plan_name` (a plan file's name, or the name the app
+/// saved it under): the name without a `.json` ending, as the label sheets print it.
+pub fn batch_id(plan_name: &str) -> String {
+    let name = plan_name.trim();
+    let stem = name
+        .strip_suffix(".json")
+        .or_else(|| name.strip_suffix(".JSON"))
+        .unwrap_or(name);
+    if stem.is_empty() {
+        "batch".to_string()
+    } else {
+        stem.to_string()
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Input {
     /// Material id (`base`, `catalyst`, `master:<pigment>`), shelf label, or step id.
@@ -180,6 +210,38 @@ pub struct StockSkip {
 }
 
 impl Plan {
+    /// The plan as the bench works it in batch `batch`: every container a step makes carries its
+    /// own label ([`Step::container_label`]), in the steps, the parts and the leftovers alike, so
+    /// the bench creates a new container per step of this run and never adds to another run's.
+    pub fn for_batch(&self, batch: &str) -> Plan {
+        let mut plan = self.clone();
+        for step in &mut plan.steps {
+            step.label = step.container_label(batch);
+        }
+        let label_of = |id: &str, old: &str| {
+            plan.step(id)
+                .map(|s| s.label.clone())
+                .unwrap_or_else(|| old.to_string())
+        };
+        let parts: Vec<String> = plan
+            .parts
+            .iter()
+            .map(|p| label_of(&p.step, &p.label))
+            .collect();
+        let leftovers: Vec<String> = plan
+            .leftovers
+            .iter()
+            .map(|l| label_of(&l.step, &l.label))
+            .collect();
+        for (p, label) in plan.parts.iter_mut().zip(parts) {
+            p.label = label;
+        }
+        for (l, label) in plan.leftovers.iter_mut().zip(leftovers) {
+            l.label = label;
+        }
+        plan
+    }
+
     pub fn step(&self, id: &str) -> Option<&Step> {
         self.steps.iter().find(|s| s.id == id)
     }

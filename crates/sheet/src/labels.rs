@@ -12,9 +12,10 @@ use crate::protocol::{grams, percent};
 use crate::template::LabelTemplate;
 use crate::SheetInfo;
 
-/// The id printed on (and encoded in) the label of `step`'s container.
+/// The id encoded in the label of `step`'s container (its QR code); the label prints the whole
+/// container label ([`Step::container_label`]), which starts with it.
 pub fn label_id(batch: &str, step: &Step) -> String {
-    format!("{batch}-{}", step.id)
+    step.label_id(batch)
 }
 
 fn concentration(step: &Step) -> String {
@@ -113,7 +114,7 @@ pub fn render_labels(plan: &Plan, tpl: &LabelTemplate, info: &SheetInfo) -> Resu
         let mut ty = y + 2.5 + lh;
         for f in &tpl.fields {
             let (size, text) = match f.get_ref().as_str() {
-                "label_id" => (fs + 2.0, id.clone()),
+                "label_id" => (fs + 2.0, step.container_label(&info.batch)),
                 "contents" => (
                     fs + 0.5,
                     match &step.pigment {
@@ -136,12 +137,20 @@ pub fn render_labels(plan: &Plan, tpl: &LabelTemplate, info: &SheetInfo) -> Resu
                 "step" => (fs, format!("step {}", step.id)),
                 _ => continue,
             };
-            if ty > y + tpl.label_height_mm - 1.0 {
-                break;
+            // The container label is printed whole (wrapped), as the lab database has it.
+            let lines = if f.get_ref() == "label_id" {
+                c.font.wrap(&text, size, tw)
+            } else {
+                vec![text]
+            };
+            for line in lines {
+                if ty > y + tpl.label_height_mm - 1.0 {
+                    break;
+                }
+                let t = c.font.fit(&line, size, tw);
+                c.text(tx, ty, size, &t);
+                ty += lh * size / fs;
             }
-            let t = c.font.fit(&text, size, tw);
-            c.text(tx, ty, size, &t);
-            ty += lh * size / fs;
         }
     }
     Ok(c.finish("", 0.1))

@@ -2,7 +2,8 @@
 //! then the mass accounting: each container's mass is the sum of its ledger, its per-material
 //! masses are the sums of their ledger lines and add up to its mass, every transfer moves as much
 //! out of its source as into its target, and each weighing chain moved what its last row says;
-//! and every bench decision is placed after a weighing of its own plan.
+//! every bench decision is placed after a weighing of its own plan, and no container holds the
+//! weighings of two plan runs.
 
 use rusqlite::Connection;
 use serde::Serialize;
@@ -231,6 +232,27 @@ pub(crate) fn check(conn: &Connection) -> Result<CheckReport> {
         p(
             format!("bench decision {id}"),
             format!("it is placed after weighing {w}, which is not a weighing of its plan {plan}"),
+        );
+    }
+
+    // A container is made by at most one plan run: two runs in one container mean the database
+    // no longer matches the shelf (each plan step makes its own container).
+    let mixed: Vec<(String, String)> = rows(
+        conn,
+        "SELECT label, group_concat(plan_id, ', ') FROM \
+         (SELECT DISTINCT c.id AS cid, c.label AS label, w.plan_id AS plan_id FROM weighings w \
+          JOIN containers c ON c.id = w.target_container_id WHERE w.plan_id IS NOT NULL \
+          ORDER BY c.id, w.plan_id) \
+         GROUP BY cid HAVING COUNT(*) > 1 ORDER BY cid",
+        |r| Ok((r.get(0)?, r.get(1)?)),
+    )?;
+    for (label, plans) in mixed {
+        p(
+            format!("container {label}"),
+            format!(
+                "it holds weighings of different plan runs (plans {plans}); each plan step makes its \
+                 own container, so this one no longer matches the shelf"
+            ),
         );
     }
 

@@ -84,6 +84,27 @@ fn require_open(row: &ContainerRow) -> Result<()> {
 }
 
 /// The per-material masses a take of `take_ng` from a container carries along.
+/// A plan step makes its own container: a weighing of plan `plan_id` must not put mass into a
+/// container that an earlier plan run already filled (the shelf and the lab would disagree).
+fn require_not_other_plans(conn: &Connection, row: &ContainerRow, plan_id: PlanId) -> Result<()> {
+    let other: Option<i64> = conn
+        .prepare_cached(
+            "SELECT plan_id FROM weighings WHERE target_container_id = ?1 AND plan_id IS NOT NULL
+             AND plan_id <> ?2 LIMIT 1",
+        )?
+        .query_row(params![row.id, plan_id], |r| r.get(0))
+        .optional()?;
+    match other {
+        Some(other) => Err(StoreError::Invalid(format!(
+            "container '{}' was made by plan #{other}; plan #{plan_id} makes its own containers \
+             (a plan step's container is labelled with its batch and step: give this plan another \
+             name, or plan it again)",
+            row.label
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn take_from_container(
     conn: &Connection,
     row: &ContainerRow,
@@ -187,6 +208,9 @@ fn record(conn: &Connection, w: &NewWeighing) -> Result<Recorded> {
                         actual: row.kind.to_string(),
                     });
                 }
+            }
+            if let Some(plan_id) = w.plan_id {
+                require_not_other_plans(conn, &row, plan_id)?;
             }
             (row.id, false)
         }

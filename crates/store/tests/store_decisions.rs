@@ -28,7 +28,8 @@ fn decision(plan_id: PlanId) -> NewDecision {
 fn plan_weighing(s: &mut Store, plan: PlanId, step: &str, g: f64) -> WeighingId {
     let mut w = NewWeighing::simple(
         Source::container("BASE"),
-        Target::new_or_existing("F1", ContainerKind::FinalMix),
+        // Each plan run makes its own container.
+        Target::new_or_existing(format!("F{plan}"), ContainerKind::FinalMix),
         g,
         "alice",
     );
@@ -230,7 +231,6 @@ fn dump(conn: &Connection) -> Vec<(String, Vec<String>)> {
 
 #[test]
 fn upgrading_a_schema_2_lab_keeps_every_row() {
-    assert_eq!(tintlab_store::open::latest_version(), 3);
     let dir = tempfile::tempdir().unwrap();
     let path = db_path(&dir);
     {
@@ -310,13 +310,23 @@ fn upgrading_a_schema_2_lab_keeps_every_row() {
 
     let mut s = Store::open(&path).unwrap();
     assert_eq!(s.open_report().from_version, 2);
-    assert_eq!(s.schema_version().unwrap(), 3);
+    assert_eq!(
+        s.schema_version().unwrap(),
+        tintlab_store::open::latest_version()
+    );
     let backup = s.open_report().backup.clone().expect("a backup first");
     let after = dump(s.connection());
-    let (new, kept): (Vec<_>, Vec<_>) =
-        after.into_iter().partition(|(t, _)| t == "bench_decisions");
+    let (new, kept): (Vec<_>, Vec<_>) = after
+        .into_iter()
+        .partition(|(t, _)| t == "bench_decisions" || t == "recipe_records");
     assert_eq!(kept, before, "every table of schema 2 with every row");
-    assert_eq!(new, vec![("bench_decisions".to_string(), vec![])]);
+    assert_eq!(
+        new,
+        vec![
+            ("bench_decisions".to_string(), vec![]),
+            ("recipe_records".to_string(), vec![])
+        ]
+    );
     assert_eq!(
         dump(&Connection::open(&backup).unwrap()),
         before,
