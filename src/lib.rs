@@ -7,4 +7,5 @@ pub mod cli;
 pub mod demo;
 pub mod logging;
 pub mod paths;
+pub mod recipe_record;
 pub mod tui;

@@ -49,8 +49,10 @@ pub struct PlanArgs {
 
 pub fn run(args: &PlanArgs, ctx: &Context) -> Result<()> {
     let mut recipes: Vec<Recipe> = Vec::new();
+    let mut sets: Vec<(String, String)> = Vec::new();
     for path in &args.recipes {
         recipes.extend(Recipe::read_many(path)?);
+        sets.extend(recipe_pigment_sets(path)?);
     }
     let mut rules = match &args.rules {
         Some(path) => tintlab_model::read_json::<Rules>(path, "rules file")?,
@@ -69,6 +71,7 @@ pub fn run(args: &PlanArgs, ctx: &Context) -> Result<()> {
         }
         None => None,
     };
+    check_pigment_sets(&sets, args.pigments.as_deref(), ctx)?;
     let stock = match (&args.stock, ctx.db_explicit) {
         (Some(_), true) => {
             bail!("give either --db LAB or --stock FILE as the shelf stock, not both")
@@ -106,6 +109,63 @@ pub fn run(args: &PlanArgs, ctx: &Context) -> Result<()> {
         }
         text
     })
+}
+
+/// The pigment set each recipe of the file names (`"pigment_set"`, as `recipe --json` and
+/// `recipe show --json` write it), by recipe name; recipes without one are left out.
+fn recipe_pigment_sets(path: &Path) -> Result<Vec<(String, String)>> {
+    let v: serde_json::Value = tintlab_model::read_json(path, "recipe (or list of recipes)")?;
+    let list = match v {
+        serde_json::Value::Array(a) => a,
+        one => vec![one],
+    };
+    Ok(list
+        .iter()
+        .filter_map(|r| {
+            Some((
+                r.get("name")?.as_str()?.to_string(),
+                r.get("pigment_set")?.as_str()?.to_string(),
+            ))
+        })
+        .collect())
+}
+
+/// A recipe computed with one pigment set is not planned with another: with `--pigments` the
+/// set must be the recipe's; with the lab (`--db`), the lab must hold the recipe's set.
+fn check_pigment_sets(
+    sets: &[(String, String)],
+    pigments: Option<&Path>,
+    ctx: &Context,
+) -> Result<()> {
+    if sets.is_empty() {
+        return Ok(());
+    }
+    if let Some(path) = pigments {
+        let set = PigmentSet::read(path)?;
+        if let Some((r, s)) = sets.iter().find(|(_, s)| *s != set.name) {
+            bail!(
+                "recipe '{r}' was computed with pigment set '{s}', not '{}' ({}): plan it with its own set, or compute it again with this one",
+                set.name,
+                path.display()
+            );
+        }
+    } else if ctx.db_explicit && ctx.db.exists() {
+        let store = tintlab_store::Store::open(&ctx.db)
+            .with_context(|| format!("cannot open the lab database {}", ctx.db.display()))?;
+        let known: Vec<String> = store.pigment_sets()?.into_iter().map(|i| i.name).collect();
+        if let Some((r, s)) = sets.iter().find(|(_, s)| !known.contains(s)) {
+            bail!(
+                "recipe '{r}' was computed with pigment set '{s}', which the lab {} does not have ({}): plan it for the lab it was computed in, or compute it again here",
+                ctx.db.display(),
+                if known.is_empty() {
+                    "it has none".to_string()
+                } else {
+                    format!("it has {}", known.join(", "))
+                }
+            );
+        }
+    }
+    Ok(())
 }
 
 fn read_stock(path: &Path) -> Result<Vec<ShelfStock>> {

@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use anyhow::{bail, Context as _, Result};
-use clap::{Args, Subcommand};
+use clap::Args;
 use serde::Serialize;
 use tintlab_fit::correct::{correct_recipe, Correction, CorrectionOptions, ReplicaInput};
 use tintlab_fit::database::{Database, DatabaseSample};
@@ -17,14 +17,6 @@ use tintlab_model::PigmentSet;
 use tintlab_store::Store;
 
 use super::Context;
-
-#[derive(Debug, Subcommand)]
-pub enum RecipeCommand {
-    /// Correct the next recipe for a stored target from a measured replica: compare the replica
-    /// with the target and with the model's prediction for its as-made composition, refit
-    /// locally with the replica in the lab's database (eqs. 15-17), propose the next recipe.
-    Correct(CorrectArgs),
-}
 
 #[derive(Debug, Args)]
 pub struct CorrectArgs {
@@ -164,13 +156,7 @@ struct CorrectOut<'a> {
     saved_recipe: Option<String>,
 }
 
-pub fn run(cmd: &RecipeCommand, ctx: &Context) -> Result<()> {
-    match cmd {
-        RecipeCommand::Correct(a) => run_correct(a, ctx),
-    }
-}
-
-fn run_correct(a: &CorrectArgs, ctx: &Context) -> Result<()> {
+pub fn run_correct(a: &CorrectArgs, ctx: &Context) -> Result<()> {
     if !ctx.db_explicit {
         bail!("`recipe correct` reads the replica from the lab: give --db LAB");
     }
@@ -256,12 +242,30 @@ fn run_correct(a: &CorrectArgs, ctx: &Context) -> Result<()> {
         &opts,
     )?;
     if let Some(name) = &a.save_recipe {
-        let recipe = tintlab_model::Recipe {
-            name: name.clone(),
-            thickness_mm: c.recipe.thickness_mm,
-            fractions: c.fractions.clone(),
+        // The next recipe is a lab record: its target, set, parent (the recipe the replica was
+        // made to, when it was a stored one) and prediction.
+        let prediction = crate::recipe_record::predict(&set, model.as_ref(), &c.recipe)?;
+        let parent = replica.recipe_name.as_deref().filter(|n| {
+            store
+                .recipe_names()
+                .is_ok_and(|all| all.iter().any(|x| x == n))
+        });
+        let origin = crate::recipe_record::Origin {
+            target: &target_name,
+            pigment_set: &set.name,
+            method: tintlab_store::RecipeMethod::Correction,
+            parent,
+            part_mass_g: None,
+            settings: serde_json::json!({
+                "replica": a.replica,
+                "database_weight": a.database_weight,
+                "thickness_mm": a.thickness,
+            }),
         };
-        store.save_recipe(&serde_json::to_value(&recipe)?)?;
+        let rec = crate::recipe_record::new_record(name, &c.recipe, &prediction, &origin)?;
+        store
+            .save_recipe_record(&rec)
+            .map_err(|e| anyhow::anyhow!("the next recipe was NOT stored: {e}"))?;
     }
     let out = CorrectOut {
         correction: &c,

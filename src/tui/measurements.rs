@@ -371,7 +371,15 @@ pub fn store_import(store: &mut Store, m: &Measurement, to: &StoreAs) -> Result<
                 store.set_sample(label, m.thickness_mm, None, None)?;
             }
             store.add_measurement(label, &serde_json::to_value(m)?)?;
-            Ok(format!("stored on the sample {label}"))
+            // A part poured from a plan's final mix of a recorded recipe is a replica of its
+            // target (as `tintlab replica add` records it), ready for the correction.
+            match crate::recipe_record::register_replica_from_lineage(store, label, m.thickness_mm)?
+            {
+                Some(target) => Ok(format!(
+                    "stored on the sample {label}, recorded as a replica of the target '{target}'"
+                )),
+                None => Ok(format!("stored on the sample {label}")),
+            }
         }
     }
 }

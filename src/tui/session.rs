@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use anyhow::{Context as _, Result};
+use anyhow::{bail, Context as _, Result};
 use chrono::NaiveDate;
 use tintlab_store::Store;
 
@@ -112,6 +112,7 @@ impl Session {
                 }
                 self.app.job = None;
             }
+            Effect::StoreRecipe { target } => self.store_recipe(&target)?,
             Effect::ComputeRecipe { target } => {
                 let m = self.app.lab.targets[target].clone();
                 let set = self
@@ -145,6 +146,48 @@ impl Session {
                 self.job = Some(job);
             }
         }
+        Ok(())
+    }
+
+    /// Store the recipe computed for `target` as a lab record with its predicted appearance,
+    /// under the first free name of `TARGET`, `TARGET v2`, ... (a stored name is never
+    /// overwritten); the Editor and the Plan batch builder list it from then on.
+    fn store_recipe(&mut self, target: &str) -> Result<()> {
+        let Some(Ok(result)) = self
+            .app
+            .recipes
+            .iter()
+            .find(|r| r.target == target)
+            .map(|r| r.result.clone())
+        else {
+            bail!("no computed recipe for {target} to store");
+        };
+        let set = self
+            .app
+            .lab
+            .pigment_set_in_use()
+            .cloned()
+            .context("the lab has no pigment set")?;
+        let model = tintlab_fit::forward::default_model(&self.data_dir)?;
+        let prediction = crate::recipe_record::predict(&set, model.as_ref(), &result)?;
+        let name = self.store.free_recipe_name(target)?;
+        let origin = crate::recipe_record::Origin {
+            target,
+            pigment_set: &set.name,
+            method: tintlab_store::RecipeMethod::Global,
+            parent: None,
+            part_mass_g: None,
+            settings: serde_json::json!({"method": "global", "from": "the app's Targets screen"}),
+        };
+        let rec = crate::recipe_record::new_record(&name, &result, &prediction, &origin)?;
+        self.store
+            .save_recipe_record(&rec)
+            .context("the recipe was NOT stored")?;
+        self.reload()?;
+        self.app.message = Some(format!(
+            "stored as recipe \"{name}\"; the Editor and the Plan batch builder list it"
+        ));
+        tracing::info!(recipe = %name, target, "recipe stored from the TUI");
         Ok(())
     }
 

@@ -3,7 +3,8 @@
 //! its composition computed from what went in, and its lineage; the append-only log of confirmed
 //! weighings; the planner's plans, the bench's progress through them and its decisions on
 //! re-optimisation proposals; samples, measurements,
-//! pigment sets and recipes as JSON in the shared formats.
+//! pigment sets and recipes as JSON in the shared formats, recipes with what they were computed
+//! from (recipe records).
 //!
 //! Every write is one transaction (`BEGIN IMMEDIATE`, WAL, synchronous=FULL): a confirmed
 //! weighing is on disk when [`Store::record_weighing`] returns, and two processes never lose each
@@ -16,6 +17,7 @@ pub mod error;
 pub mod mass;
 pub mod open;
 pub mod pigment_sets;
+pub mod recipe_records;
 pub mod replicas;
 
 mod containers;
@@ -37,6 +39,7 @@ pub use domain::*;
 pub use error::{Result, StoreError};
 pub use open::{OpenReport, MIGRATIONS};
 pub use pigment_sets::{PigmentSetId, PigmentSetInfo, StoredPigmentSet, TargetId};
+pub use recipe_records::{NewRecipeRecord, RecipeId, RecipeMethod, RecipeRecord};
 pub use replicas::{FittingSample, FittingSamples, NewReplica, Replica};
 
 /// An open lab database.

@@ -88,7 +88,16 @@ impl Store {
         self.save_named("pigment_sets", "pigment_set_json", Some(provenance), set)
     }
 
+    /// Store a plain recipe (the Recipe JSON), replacing one of the same name, unless that one
+    /// is a lab record ([`Store::save_recipe_record`]), which is never overwritten.
     pub fn save_recipe(&mut self, recipe: &serde_json::Value) -> Result<()> {
+        if let Some(name) = recipe.get("name").and_then(|n| n.as_str()) {
+            if crate::recipe_records::is_record(&self.conn, name)? {
+                return Err(StoreError::Invalid(format!(
+                    "recipe '{name}' is a lab record and is never overwritten; store this one under another name"
+                )));
+            }
+        }
         self.save_named("recipes", "recipe_json", None, recipe)
     }
 

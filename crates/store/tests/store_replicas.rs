@@ -454,7 +454,7 @@ fn a_version_1_lab_upgrades_without_losing_anything() {
     }
     let tables = |c: &Connection| -> Vec<(String, i64)> {
         let names: Vec<String> = c
-            .prepare("SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%' AND name NOT IN ('replicas', 'bench_decisions') ORDER BY name")
+            .prepare("SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%' AND name NOT IN ('replicas', 'bench_decisions', 'recipe_records') ORDER BY name")
             .unwrap()
             .query_map([], |r| r.get(0))
             .unwrap()

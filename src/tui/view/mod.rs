@@ -231,6 +231,10 @@ pub fn screen_keys(screen: Screen) -> Vec<(Action, &'static str)> {
                 "compute a recipe (global method, runs in the background)",
             ),
             (Action::CancelJob, "cancel the running computation"),
+            (
+                Action::SaveResult,
+                "store the computed recipe in the lab (named after the target, versioned)",
+            ),
         ],
         Screen::Editor => editor::keys(),
         Screen::Plan => crate::tui::plan::keys(),
