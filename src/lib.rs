@@ -10,5 +10,6 @@ pub mod demo;
 pub mod errors;
 pub mod logging;
 pub mod paths;
+pub mod recipe_record;
 pub mod shipped;
 pub mod tui;
