@@ -131,7 +131,9 @@ pub fn pigment_set(source: &PigmentSource, ctx: &Context) -> Result<PigmentSet> 
         bail!("say which pigments to use: --pigments SET.json (e.g. data/pigments/papas2013-table1.json), or --db LAB for the lab's stored pigment sets");
     }
     // Reading only: never create or change a lab database by asking it for pigments.
-    let store = super::db::open_read_only(&ctx.db)?;
+    let store = super::db::open_read_only(&ctx.db).context(
+        "the pigments come from the lab's stored pigment sets (--db LAB) or from --pigments SET.json",
+    )?;
     let stored = store.choose_pigment_set(source.pigment_set.as_deref())?;
     let set: PigmentSet = serde_json::from_value(stored.set).with_context(|| {
         format!(
