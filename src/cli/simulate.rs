@@ -139,21 +139,6 @@ struct CaptureOut {
 }
 
 fn capture(a: &CaptureArgs) -> Result<()> {
-    if a.out.exists() {
-        let empty = std::fs::read_dir(&a.out).is_ok_and(|mut d| d.next().is_none());
-        if !a.out.is_dir() {
-            bail!(
-                "--out {} is a file; give a folder for the capture",
-                a.out.display()
-            );
-        }
-        if !empty && !a.force {
-            bail!(
-                "--out {} already holds files; pass --force to write the capture over them, or give a new folder",
-                a.out.display()
-            );
-        }
-    }
     let (w, h) = a
         .size
         .split_once(['x', 'X'])
@@ -231,6 +216,21 @@ fn capture(a: &CaptureArgs) -> Result<()> {
         seed: a.seed,
         fibre_diameter_mm: a.fibre_mm,
     };
+    if a.out.exists() {
+        let empty = std::fs::read_dir(&a.out).is_ok_and(|mut d| d.next().is_none());
+        if !a.out.is_dir() {
+            bail!(
+                "--out {} is a file; give a folder for the capture",
+                a.out.display()
+            );
+        }
+        if !empty && !a.force {
+            bail!(
+                "--out {} already holds files; pass --force to write the capture over them, or give a new folder",
+                a.out.display()
+            );
+        }
+    }
     let sample = sample_from_monte_carlo(&name, &params, thickness, a.eta, &mc)?;
     let mut device = DeviceSim::new(w, h, a.mm_per_px)?;
     device.fibre_diameter_mm = a.fibre_mm;

@@ -312,8 +312,19 @@ fn write_png16(path: &Path, frame: &Frame) -> Result<()> {
 }
 
 fn read_tiff16(path: &Path) -> Result<Frame> {
-    use tiff::decoder::{Decoder, DecodingResult};
     crate::limits::check_image_file(path)?;
+    // The tiff crate indexes out of bounds on some damaged files (a strip table with no
+    // entries): a panic there is a damaged file, reported as one.
+    std::panic::catch_unwind(|| decode_tiff16(path)).unwrap_or_else(|_| {
+        Err(MeasureError::file(
+            path,
+            "TIFF is damaged (its strip or tile tables are inconsistent); re-export the frame",
+        ))
+    })
+}
+
+fn decode_tiff16(path: &Path) -> Result<Frame> {
+    use tiff::decoder::{Decoder, DecodingResult};
     let file = std::fs::File::open(path).map_err(|e| MeasureError::io(path, e))?;
     let bad = |m: String| MeasureError::file(path, m);
     let mut dec = Decoder::new(std::io::BufReader::new(file))
