@@ -128,7 +128,7 @@ fn bad_input_is_a_clear_error() {
         "--thickness",
         "5",
         "--out",
-        d.path().to_str().unwrap(),
+        d.path().join("bad-albedo").to_str().unwrap(),
         "--size",
         "80x60",
     ]);

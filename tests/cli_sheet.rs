@@ -135,7 +135,7 @@ fn protocol_prints_the_predicted_swatch_from_a_pigment_set() {
     let plan = make_plan(dir.path());
     let set = root().join("data/pigments/papas2013-table1.json");
     let pdf = dir.path().join("p.pdf");
-    let protocol = ["sheet", "protocol", s(&plan), "--out", s(&pdf)];
+    let protocol = ["sheet", "protocol", s(&plan), "--out", s(&pdf), "--force"];
     ok(&[&protocol[..], &["--pigments", s(&set)]].concat());
     let text = text_of(&pdf);
     // Nine parts, each with its CIELab line at the recipe's 10 mm thickness.
