@@ -112,7 +112,8 @@ pub fn new_record(
 ) -> Result<NewRecipeRecord> {
     let mut settings = serde_json::json!({
         "max_total_fraction": result.max_total_fraction,
-        "reflectance_term": result.reflectance_term,
+        "reflectance_term": result.reflectance.term,
+        "reflectance_weight": result.reflectance.w0,
         "model": result.model,
     });
     if let (Some(s), Some(extra)) = (settings.as_object_mut(), origin.settings.as_object()) {

@@ -139,7 +139,7 @@ fn every_shipped_sample_and_band_agrees_with_a_fresh_monte_carlo_profile() {
     // the mean of z^2 over a band's points, z = difference / combined standard error (about 1
     // for a file that is what the code measures today; a stale profile, e.g. one made with
     // another source or another thickness, is many standard errors off near the source).
-    let db = dilution::read_compact(&dilution::shipped_path(&data_dir())).unwrap();
+    let db = dilution::read_compact(&data_dir().join(dilution::DATABASE_FILE)).unwrap();
     let set = truth();
     let spec = tintlab_fit::synth::MeasureSpec {
         reflectance_photons: 5_000,

@@ -491,8 +491,8 @@ fn refit_progress_renders() {
 }
 
 /// The key event a terminal delivers for a key as the help names it ("q", "ctrl-r", "F1", "esc").
-fn key_event(name: &str) -> crossterm::event::KeyEvent {
-    use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+fn key_event(name: &str) -> ratatui::crossterm::event::KeyEvent {
+    use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
     let (mods, base) = match name.strip_prefix("ctrl-") {
         Some(b) => (KeyModifiers::CONTROL, b),
         None => (KeyModifiers::NONE, name),

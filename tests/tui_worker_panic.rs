@@ -9,7 +9,7 @@
 
 use std::time::Duration;
 
-use tintlab::tui::task::FAULT_ENV;
+use tintlab::tui::task::{FAULT_ENV, UI_FAULT_ENV};
 use tintlab::tui::{Action, Screen};
 
 mod support;
@@ -25,7 +25,44 @@ fn example() -> std::path::PathBuf {
 #[test]
 fn a_worker_panic_is_shown_as_that_tasks_error_and_the_terminal_is_restored() {
     in_tmux();
+    ui_panic_in_tmux();
     in_process();
+}
+
+/// A panic on the UI thread itself ends the app, and its panic hook gives the terminal back:
+/// canonical mode with echo, and no mouse reporting left on (tmux's `mouse_any_flag` is the
+/// pane's "report every mouse event" mode that the app switches on while it runs).
+fn ui_panic_in_tmux() {
+    if !tmux_or_skip() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cmd = format!(
+        "{UI_FAULT_ENV}=Z TINTLAB_DATA_HOME={home} TINTLAB_DB={home}/real.sqlite {bin} demo --at {home}/demo.sqlite 2>{home}/stderr.txt; \
+         echo APP-EXITED-$?; echo \"MODES $(stty -a | tr ' ' '\\n' | grep -x -e '-*icanon' -e '-*echo' | tr '\\n' ' ')\"; sleep 5",
+        home = dir.path().display(),
+        bin = env!("CARGO_BIN_EXE_tintlab"),
+    );
+    let t = Tmux::start(format!("tintlab-ui-panic-{}", std::process::id()), &cmd);
+    t.wait_for("Open plans", 30);
+    assert_eq!(
+        t.pane_flag("mouse_any_flag"),
+        "1",
+        "the app should capture the mouse"
+    );
+    t.keys(&["Z"]);
+    let after = t.wait_for("APP-EXITED-101", 10);
+    assert_line_mode(&t, &after);
+    assert_eq!(
+        t.pane_flag("mouse_any_flag"),
+        "0",
+        "mouse capture was left on after the panic\n{after}"
+    );
+    let stderr = std::fs::read_to_string(dir.path().join("stderr.txt")).unwrap();
+    assert!(
+        stderr.contains("injected fault on the UI thread"),
+        "{stderr}"
+    );
 }
 
 /// The import's worker panics; the app shows the import's error, goes on, and a second import
@@ -93,6 +130,11 @@ fn in_tmux() {
     assert!(!screen.contains("panicked at"), "{screen}");
     t.keys(&["q"]);
     let after = t.wait_for("APP-EXITED-0", 10);
+    assert_line_mode(&t, &after);
+}
+
+/// The shell's report after the app: the terminal is back in canonical (line) mode with echo.
+fn assert_line_mode(t: &Tmux, after: &str) {
     let modes = t.wait_for("MODES ", 5);
     let line = modes
         .lines()

@@ -117,8 +117,26 @@ pub fn resume(
     decisions: &[BenchDecision],
 ) -> Result<Machine, MachineError> {
     let (list, trailing) = replay(progress, decisions);
-    let plan = plan.for_batch(&tintlab_dilution::batch_id(plan_name));
+    let plan = plan_for_run(plan, plan_name, progress);
     Machine::resume_decided(plan, &list, trailing.as_ref())
+}
+
+/// The plan as the bench works it: every step's container labelled with the batch id and the
+/// step ([`Plan::for_batch`]). A plan whose recorded weighings already went into a step's bare
+/// label (begun by a version that shared containers by label) keeps its labels, so that it
+/// resumes into the containers it filled instead of stopping at a label no container has.
+pub fn plan_for_run(plan: Plan, plan_name: &str, progress: &PlanProgress) -> Plan {
+    let begun_bare = progress.weighings.iter().any(|w| {
+        w.step_id
+            .as_deref()
+            .and_then(|id| plan.step(id))
+            .is_some_and(|step| step.label == w.target)
+    });
+    if begun_bare {
+        plan
+    } else {
+        plan.for_batch(&tintlab_dilution::batch_id(plan_name))
+    }
 }
 
 /// The decision row for a decision taken at the bench.
@@ -759,4 +777,67 @@ pub fn describe(p: &tintlab_bench::Proposal) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tintlab_store::{DoneStep, SourceRef, Weighing};
+
+    fn plan() -> Plan {
+        let text = include_str!("../../crates/bench/tests/data/table2-300g-plan.json");
+        serde_json::from_str(text).unwrap()
+    }
+
+    fn weighing_into(plan: &Plan, target: &str) -> Weighing {
+        let step = &plan.steps[0];
+        Weighing {
+            id: 1,
+            plan_id: Some(1),
+            step_id: Some(step.id.clone()),
+            source: SourceRef::Container {
+                label: "white 5 %".into(),
+            },
+            target: target.to_string(),
+            target_g: Some(10.0),
+            actual_g: 10.0,
+            stable: true,
+            raw_frames: vec![],
+            balance_id: None,
+            operator: "test".into(),
+            created: chrono::Utc::now(),
+            corrects: None,
+            note: None,
+        }
+    }
+
+    fn progress(weighings: Vec<Weighing>) -> PlanProgress {
+        PlanProgress {
+            plan_id: 1,
+            done_steps: Vec::<DoneStep>::new(),
+            weighings,
+        }
+    }
+
+    #[test]
+    fn a_new_run_labels_its_containers_with_the_batch() {
+        let p = plan();
+        let run = plan_for_run(p.clone(), "monday.json", &progress(vec![]));
+        let expected = p.steps[0].container_label("monday");
+        assert_eq!(run.steps[0].label, expected);
+        assert_ne!(run.steps[0].label, p.steps[0].label);
+        // A run that already weighed into its batch label keeps it.
+        let w = weighing_into(&p, &expected);
+        let again = plan_for_run(p.clone(), "monday.json", &progress(vec![w]));
+        assert_eq!(again.steps[0].label, expected);
+    }
+
+    #[test]
+    fn a_run_begun_under_bare_labels_resumes_into_them() {
+        let p = plan();
+        let w = weighing_into(&p, &p.steps[0].label);
+        let run = plan_for_run(p.clone(), "monday.json", &progress(vec![w]));
+        assert_eq!(run.steps[0].label, p.steps[0].label);
+        assert_eq!(run.steps.len(), p.steps.len());
+    }
 }

@@ -107,8 +107,11 @@ pub fn sync(app: &mut App) {
     };
     let id = entry.summary.id;
     let (recorded, trailing) = crate::bench::replay(&entry.progress, &entry.decisions);
-    let (plan, plan_error) = (entry.plan.clone(), entry.plan_error.clone());
-    let batch = tintlab_dilution::batch_id(&entry.summary.name);
+    let plan = entry
+        .plan
+        .clone()
+        .map(|p| crate::bench::plan_for_run(p, &entry.summary.name, &entry.progress));
+    let plan_error = entry.plan_error.clone();
     let in_sync = app.bench.plan_id == Some(id)
         && app
             .bench
@@ -125,7 +128,6 @@ pub fn sync(app: &mut App) {
             Some(plan_error.unwrap_or_else(|| "the stored plan cannot be read".into()));
         return;
     };
-    let plan = plan.for_batch(&batch);
     match Machine::resume_decided(plan, &recorded, trailing.as_ref()) {
         Ok(m) => {
             app.bench.machine = Some(m);

@@ -119,6 +119,9 @@ fn event_loop(terminal: &mut ratatui::DefaultTerminal, session: &mut Session) ->
         if event::poll(Duration::from_millis(100))? {
             match event::read()? {
                 Event::Key(k) if k.kind == KeyEventKind::Press => {
+                    if let event::KeyCode::Char(c) = k.code {
+                        task::injected_ui_fault(c);
+                    }
                     let typing = (session.app.inv_searching
                         && session.app.screen == Screen::Inventory)
                         || labwork::typing(&session.app)

@@ -121,6 +121,25 @@ fn injected_fault(task_name: &str) {
 #[cfg(not(debug_assertions))]
 fn injected_fault(_task_name: &str) {}
 
+/// The environment variable of the test-only fault hook on the UI thread
+/// ([`injected_ui_fault`]).
+pub const UI_FAULT_ENV: &str = "TINTLAB_FAULT_PANIC_KEY";
+
+/// Test-only fault hook, debug builds only like [`injected_fault`]: pressing the key whose
+/// character is the value of [`UI_FAULT_ENV`] panics on the UI thread, so the tests can show that
+/// the terminal (raw mode, the alternate screen, mouse capture) is restored by the panic hook.
+#[cfg(debug_assertions)]
+pub fn injected_ui_fault(key: char) {
+    if let Ok(v) = std::env::var(UI_FAULT_ENV) {
+        if v.chars().count() == 1 && v.starts_with(key) {
+            panic!("injected fault on the UI thread (key '{key}', {UI_FAULT_ENV})");
+        }
+    }
+}
+
+#[cfg(not(debug_assertions))]
+pub fn injected_ui_fault(_key: char) {}
+
 /// A task on its own thread.
 pub struct Task<T> {
     pub name: String,

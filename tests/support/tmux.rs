@@ -71,6 +71,21 @@ impl Tmux {
         assert!(st.success());
     }
 
+    /// A format variable of the pane, e.g. `mouse_any_flag` (tmux's `display-message -p`).
+    pub fn pane_flag(&self, name: &str) -> String {
+        let out = Command::new("tmux")
+            .args([
+                "display-message",
+                "-p",
+                "-t",
+                &self.name,
+                &format!("#{{{name}}}"),
+            ])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).trim().to_string()
+    }
+
     pub fn screen(&self) -> String {
         let out = Command::new("tmux")
             .args(["capture-pane", "-p", "-t", &self.name])

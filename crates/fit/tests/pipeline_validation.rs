@@ -125,7 +125,15 @@ fn fitted_pigments_give_recipes_within_twice_todays_errors() {
     };
     let measured = measure_targets_split(&t, &targets, &spec, 30_000).unwrap();
     let ctx = LocalContext::with_fits(&db, fit.sample_fits.clone());
-    let rows = run_measured(model.as_ref(), &t, &fit.set, Some(&ctx), &measured).unwrap();
+    let rows = run_measured(
+        model.as_ref(),
+        &t,
+        &fit.set,
+        Some(&ctx),
+        &measured,
+        &tintlab_fit::local::LocalOptions::default(),
+    )
+    .unwrap();
     println!("{}", table(&rows));
     assert_eq!(rows.len(), 2 * TARGETS.len());
     for r in &rows {

@@ -208,13 +208,23 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<()> {
         Encoding::UNCOMPRESSED,
         AnyChannels::sort(SmallVec::from_vec(vec![channel])),
     );
-    exr::prelude::Image::from_layer(layer)
-        .write()
-        .to_file(path)
-        .map_err(|e| match e {
-            exr::error::Error::Io(io) => MeasureError::io(path, io),
-            other => MeasureError::file(path, format!("cannot write OpenEXR: {other}")),
-        })
+    owned_output(path, |tmp| {
+        exr::prelude::Image::from_layer(layer)
+            .write()
+            .to_file(tmp)
+            .map_err(|e| match e {
+                exr::error::Error::Io(io) => MeasureError::io(path, io),
+                other => MeasureError::file(path, format!("cannot write OpenEXR: {other}")),
+            })
+    })
+}
+
+/// Write a file the command owns (an import's `hdr/` folder, a simulated capture's folder)
+/// atomically, replacing an earlier one: `write` fills a temporary file beside `path`, which is
+/// then flushed and renamed into place, so a crash or a full disk never leaves half an image.
+fn owned_output(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let out = tintlab_files::Output::new(path, tintlab_files::Overwrite::Replace);
+    tintlab_files::write_output_via_path(&out, write)
 }
 
 // ---- 16-bit frames ---------------------------------------------------------------------------
@@ -295,7 +305,11 @@ fn read_png16(path: &Path) -> Result<Frame> {
 }
 
 fn write_png16(path: &Path, frame: &Frame) -> Result<()> {
-    let file = std::fs::File::create(path).map_err(|e| MeasureError::io(path, e))?;
+    owned_output(path, |tmp| encode_png16(tmp, path, frame))
+}
+
+fn encode_png16(tmp: &Path, path: &Path, frame: &Frame) -> Result<()> {
+    let file = std::fs::File::create(tmp).map_err(|e| MeasureError::io(path, e))?;
     let mut enc = png::Encoder::new(
         BufWriter::new(file),
         frame.width as u32,
@@ -357,7 +371,11 @@ fn decode_tiff16(path: &Path) -> Result<Frame> {
 }
 
 fn write_tiff16(path: &Path, frame: &Frame) -> Result<()> {
-    let file = std::fs::File::create(path).map_err(|e| MeasureError::io(path, e))?;
+    owned_output(path, |tmp| encode_tiff16(tmp, path, frame))
+}
+
+fn encode_tiff16(tmp: &Path, path: &Path, frame: &Frame) -> Result<()> {
+    let file = std::fs::File::create(tmp).map_err(|e| MeasureError::io(path, e))?;
     let err = |e: tiff::TiffError| MeasureError::file(path, format!("cannot write TIFF: {e}"));
     let mut enc = tiff::encoder::TiffEncoder::new(BufWriter::new(file)).map_err(err)?;
     enc.write_image::<tiff::encoder::colortype::Gray16>(

@@ -466,7 +466,9 @@ impl Measurement {
     /// Validate, then write pretty JSON.
     pub fn write(&self, path: &Path) -> Result<()> {
         self.validate().map_err(|e| e.in_file(path))?;
-        std::fs::write(path, self.to_json_string() + "\n").map_err(|e| MeasureError::io(path, e))
+        let out = tintlab_files::Output::new(path, tintlab_files::Overwrite::Replace);
+        let text = self.to_json_string() + "\n";
+        Ok(tintlab_files::write_output_bytes(&out, text.as_bytes())?)
     }
 }
 

@@ -674,7 +674,7 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
         .map_err(|e| MeasureError::Invalid(format!("cannot write the manifest: {e}")))?;
     let header = "# Capture rendered by the tintlab device simulator (tintlab simulate capture).\n# truth.json beside this file holds what was simulated.\n";
     let mpath = out.join("capture.toml");
-    std::fs::write(&mpath, format!("{header}{text}")).map_err(|e| MeasureError::io(&mpath, e))?;
+    write_owned(&mpath, format!("{header}{text}").as_bytes())?;
     let profile_rendering = match (rendering, d.fibre_diameter_mm > 0.0) {
         (_, false) => "pencil beam at the fibre centre (no disk)".to_string(),
         (Rendering::AsIs, true) => format!(
@@ -696,12 +696,18 @@ pub fn render_capture(sample: &SampleTruth, opts: &SimOptions, out: &Path) -> Re
         note: "the profile is what the device sees through its fibre (geometry.fibre_diameter_mm in capture.toml)".into(),
     };
     let tpath = out.join("truth.json");
-    std::fs::write(
+    write_owned(
         &tpath,
-        serde_json::to_string_pretty(&record).expect("serialisable") + "\n",
-    )
-    .map_err(|e| MeasureError::io(&tpath, e))?;
+        (serde_json::to_string_pretty(&record).expect("serialisable") + "\n").as_bytes(),
+    )?;
     Ok(record)
+}
+
+/// A file of the capture folder this command owns (checked empty or `--force` by the caller),
+/// written atomically.
+fn write_owned(path: &Path, bytes: &[u8]) -> Result<()> {
+    let out = tintlab_files::Output::new(path, tintlab_files::Overwrite::Replace);
+    Ok(tintlab_files::write_output_bytes(&out, bytes)?)
 }
 
 #[cfg(test)]
