@@ -342,6 +342,7 @@ fn pigments_fit_takes_the_fibre_its_measurements_record() {
         "--profile-model",
         "qd",
         "--no-joint",
+        "--force",
         "--fibre-mm",
         "1",
         "--json",

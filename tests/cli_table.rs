@@ -208,7 +208,8 @@ fn small_build_then_check_and_use() {
         (&["--sub-intervals", "1"][..], "2 to 64 parts"),
         (&["--tau-min", "3"][..], "share one random"),
     ] {
-        let args = refine(extra);
+        // --force: the refined file exists from the run above; the argument is what is wrong.
+        let args = refine(&[extra, &["--force"]].concat());
         fails_with(&args.iter().map(String::as_str).collect::<Vec<_>>(), needle);
     }
 }

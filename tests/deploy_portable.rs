@@ -87,6 +87,16 @@ fn run(inst: &Installed, hide: bool, args: &[&str]) -> Output {
         .env_remove("TINTLAB_DB")
         .env_remove("TINTLAB_LOG_FILE")
         .env_remove("TINTLAB_CONFIG");
+    // A copied binary can be "busy" for a moment: another test thread that forked while the
+    // copy was open for writing holds it until its child execs. Retry briefly.
+    for _ in 0..50 {
+        match c.output() {
+            Err(e) if e.kind() == std::io::ErrorKind::ExecutableFileBusy => {
+                std::thread::sleep(std::time::Duration::from_millis(100))
+            }
+            other => return other.expect("run the installed tintlab"),
+        }
+    }
     c.output().expect("run the installed tintlab")
 }
 

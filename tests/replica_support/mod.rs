@@ -292,11 +292,13 @@ pub fn fails(db: &Path, args: &[&str]) -> String {
     crate::support::cli::failed(args, tintlab(db, args))
 }
 
+/// A recipe's mass fractions; a pigment at 0 is the same as one not named.
 pub fn fractions(v: &serde_json::Value) -> BTreeMap<String, f64> {
     v.as_object()
         .unwrap()
         .iter()
         .map(|(k, x)| (k.clone(), x.as_f64().unwrap()))
+        .filter(|(_, x)| *x != 0.0)
         .collect()
 }
 

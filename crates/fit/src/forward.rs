@@ -66,8 +66,16 @@ impl SlabBand {
                 self.sigma_t_per_mm
             )));
         }
+        // Only a physical check here: the model is also evaluated on slabs in scaled units (an
+        // albedo inversion passes the optical thickness as the thickness of a slab of sigma_t
+        // 1/mm, 0.02 for a thin dark target), so the "thinnest sample" rule for what a person
+        // types belongs to the inputs (Measurement, Recipe, --thickness), not to the model.
         if let Some(d) = self.thickness_mm {
-            tintlab_model::check_thickness_mm(d).map_err(FitError::Invalid)?;
+            if !(d.is_finite() && d > 0.0) {
+                return Err(FitError::Invalid(format!(
+                    "thickness {d} mm must be > 0 (or null for semi-infinite)"
+                )));
+            }
         }
         Ok(())
     }

@@ -530,11 +530,11 @@ mod tests {
             (doc("", "device_45_0", &ALL), "\"thickness_mm\" is missing"),
             (
                 doc("\"thickness_mm\": 0,", "device_45_0", &ALL),
-                "must be a positive number",
+                "the thickness must be > 0 mm",
             ),
             (
                 doc("\"thickness_mm\": -2,", "device_45_0", &ALL),
-                "must be a positive number",
+                "the thickness must be > 0 mm",
             ),
             (
                 doc("\"thickness_mm\": 5,", "device_0_45", &ALL),
