@@ -246,6 +246,7 @@ pub fn weighing_note(c: &Confirmed) -> Option<String> {
 /// The weighing to record for a confirmed addition (the same for the headless runner and the
 /// TUI): the step's container as target (created with the first addition), the inventory
 /// source the plan's input names.
+#[allow(clippy::too_many_arguments)] // the weighing's fields, each a plain value
 pub fn new_weighing(
     plan: &Plan,
     plan_id: PlanId,

@@ -342,15 +342,17 @@ pub fn simulate_database_cmd(a: &SimulateDatabaseArgs) -> Result<()> {
     progress.finish_and_clear();
     let db = db?;
     super::write_out(&a.out, a.force, &[&a.pigments], db.to_json()?.as_bytes())?;
+    /// One sample of the written database: name, set, composition, thickness in mm.
+    type SampleRow<'a> = (
+        &'a str,
+        &'a str,
+        &'a std::collections::BTreeMap<String, f64>,
+        Option<f64>,
+    );
     #[derive(serde::Serialize)]
     struct Out<'a> {
         out: String,
-        samples: Vec<(
-            &'a str,
-            &'a str,
-            &'a std::collections::BTreeMap<String, f64>,
-            Option<f64>,
-        )>,
+        samples: Vec<SampleRow<'a>>,
         seconds: f64,
         notes: &'a [String],
     }

@@ -621,7 +621,7 @@ fn run_add(what: &AddCommand, ctx: &Context) -> Result<()> {
             who,
             json,
         } => {
-            let received = received.unwrap_or_else(|| crate::clock::today());
+            let received = received.unwrap_or_else(crate::clock::today);
             let new_lot = NewLot {
                 material: material.clone(),
                 lot_number: lot_number.clone(),

@@ -286,11 +286,14 @@ pub fn prompt_path(text: &str) -> Result<PathBuf, String> {
     Ok(PathBuf::from(t))
 }
 
+/// The forward model for an imported measurement (the profile source it records), or why not.
+pub type ModelFor<'a> = dyn Fn(&Measurement) -> Result<Box<dyn ForwardModel>, String> + 'a;
+
 /// Import a file or capture and fit it (the worker's job).
 /// Import `path` and fit it with the model `model_for` gives for the imported measurement (the
 /// profile source it records).
 pub fn import_and_fit(
-    model_for: &dyn Fn(&Measurement) -> Result<Box<dyn ForwardModel>, String>,
+    model_for: &ModelFor<'_>,
     path: PathBuf,
     progress: &Progress,
 ) -> Result<(Imported, FitView), String> {

@@ -254,7 +254,8 @@ mod tests {
         let qd =
             tintlab_optics::QuantizedDiffusion::new(tintlab_optics::QdParams::slab(0.75, 2.0, 2.0))
                 .unwrap();
-        let cases: Vec<(&str, Box<dyn Fn(f64) -> f64>)> = vec![
+        type Case = (&'static str, Box<dyn Fn(f64) -> f64>);
+        let cases: Vec<Case> = vec![
             (
                 "exp(-3 rho)/rho^1.5",
                 Box::new(|x: f64| (-3.0 * x).exp() / x.powf(1.5)),

@@ -274,6 +274,7 @@ fn every_demo_sample_converges_with_both_models() {
         .expect("the demo database records its truth");
     let mut lines = Vec::new();
     let mut failures = Vec::new();
+    #[allow(clippy::type_complexity)]
     let mut stats: Vec<(ProfileModel, Vec<f64>, Vec<f64>, Vec<f64>)> = Vec::new();
     let fits: Vec<_> = MODELS
         .iter()

@@ -303,6 +303,9 @@ fn materials(c: &mut Canvas, plan: &Plan, info: &SheetInfo, fs: f32) {
     c.y_mm += 4.0;
 }
 
+// One table cell: the canvas, where the cell is (column, x, row top and height) and what goes
+// in it (row, plan, font size) are each plain values; a struct for them would only be unpacked.
+#[allow(clippy::too_many_arguments)]
 fn cell(
     c: &mut Canvas,
     col: &Column,
