@@ -28,8 +28,9 @@ use tintlab_fit::validation::{
 };
 use tintlab_model::PigmentSet;
 
-/// The targets: bright thick and thin, dark thick and thin (issue 4's 16), and two of the dark
-/// and optically thin ones where diffusion is worst (issue 12's 7).
+/// The targets: bright thick and thin, dark thick and thin (from the standard target set of 16),
+/// and two of the dark and optically thin ones where diffusion is worst (from the 7 dark and thin
+/// targets).
 const TARGETS: [&str; 6] = [
     "thick-pink",
     "thin-peach",
